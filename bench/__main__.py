@@ -1,0 +1,21 @@
+"""Run every benchmark, or those named on the command line (core, node, replay)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+
+SUITES = ('core', 'node', 'replay')
+
+
+def main() -> None:
+    """Run the chosen suites in turn."""
+    parser = argparse.ArgumentParser(prog='python -m bench', description=__doc__)
+    parser.add_argument('suites', nargs='*', choices=SUITES, default=list(SUITES))
+    for suite in parser.parse_args().suites:
+        print(f'== {suite} ==', flush=True)
+        importlib.import_module(f'bench.{suite}').main()
+
+
+if __name__ == '__main__':
+    main()

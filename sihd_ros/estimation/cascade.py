@@ -1,0 +1,204 @@
+"""The SIHD-2 velocity/acceleration cascade: a streaming state and a batch function."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterable, Optional, Union
+
+import numpy as np
+
+from sihd_ros.estimation.kernel import run_cascade
+from sihd_ros.estimation.params import CascadeParams
+
+ArrayLike = Union[float, np.ndarray, Iterable[float]]
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Angle, angular velocity and angular acceleration, arrays of one shape."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+def as_steps(h: ArrayLike, shape: tuple[int, int],
+             first_used: Optional[np.ndarray] = None) -> np.ndarray:
+    """Broadcast steps to ``shape`` (T, J), checking the used ones are positive.
+
+    Args:
+        h: A scalar, a length-T array (one step per sample), or a (T, J) array.
+        shape: The (T, J) shape of the samples.
+        first_used: (J,) bool, joints whose first-row step is used (those
+            already initialised); none when None.
+
+    Returns:
+        A float64 (T, J) array, possibly a read-only broadcast view.
+
+    Raises:
+        ValueError: A used step is not positive and finite, or the shape does
+            not fit.
+    """
+    steps = np.asarray(h, dtype=np.float64)
+    if steps.ndim == 1 and steps.shape[0] == shape[0]:
+        steps = steps[:, None]
+    try:
+        steps = np.broadcast_to(steps, shape)
+    except ValueError:
+        raise ValueError(f'h of shape {np.shape(h)} does not fit samples of '
+                         f'shape {shape}; give a scalar, (T,) or (T, J)') from None
+    first = steps[0, first_used] if first_used is not None and shape[0] else steps[:0, 0]
+    for used in (steps[1:], first):
+        if used.size and not (np.all(np.isfinite(used)) and np.all(used > 0)):
+            raise ValueError('h must be positive and finite for every sample '
+                             'but the first of each joint')
+    return steps
+
+
+class Cascade:
+    """Streaming SIHD-2 cascade for ``n_joints`` independent joints.
+
+    Like ``scipy.signal.lfilter`` with its ``zi``, :meth:`run` continues from the
+    current state, so feeding samples one at a time with :meth:`step` or all at
+    once with :meth:`run` gives bit-identical results (same kernel).
+
+    Args:
+        params: Cascade parameters; may be replaced later (``cascade.params =``),
+            taking effect from the next sample.
+        n_joints: Number of joints.
+        h: Default step for :meth:`step` (s).
+    """
+
+    def __init__(self, params: CascadeParams, n_joints: int,
+                 h: float = 0.001) -> None:
+        if n_joints < 1:
+            raise ValueError(f'n_joints = {n_joints} must be >= 1')
+        self.n_joints = int(n_joints)
+        self.h = float(as_steps(h, (1, 1), np.ones(1, bool))[0, 0])
+        self.params = params
+        self._state = np.zeros((self.n_joints, 4))
+        self._pending = np.ones(self.n_joints, dtype=bool)
+        # Buffers of the one-sample path, so every step calls the kernel
+        # with arrays of the same types and allocates only its outputs.
+        self._sample = np.empty((1, self.n_joints))
+        self._steps = np.empty((1, self.n_joints))
+        self._no_reset = np.zeros((1, self.n_joints), dtype=bool)
+        #: Count of samples whose error was inside the first projector's
+        #: domain (E = 1), per joint, for stage 1 and stage 2.
+        self.inside_count = np.zeros((self.n_joints, 2), dtype=np.int64)
+
+    @property
+    def params(self) -> CascadeParams:
+        """The parameters in force."""
+        return self._params
+
+    @params.setter
+    def params(self, params: CascadeParams) -> None:
+        self._params = params
+        self._coefficients = params.as_array()
+
+    @property
+    def state(self) -> np.ndarray:
+        """Copy of the (J, 4) state: stage-1 z1, z2, stage-2 z1, z2."""
+        return self._state.copy()
+
+    @property
+    def initialised(self) -> np.ndarray:
+        """Which joints have received their first input since the last reset."""
+        return ~self._pending
+
+    def reset(self, joints: Optional[ArrayLike] = None,
+              position: Optional[ArrayLike] = None, velocity: ArrayLike = 0.0,
+              acceleration: ArrayLike = 0.0) -> None:
+        """Re-initialise chosen joints.
+
+        Args:
+            joints: Indices or boolean mask of the joints; all when None.
+            position: Initial angle; when None the joint starts from its next
+                input (design notes §2).
+            velocity: Initial velocity (stage-1 z2, and stage-2 z1).
+            acceleration: Initial acceleration (stage-2 z2).
+        """
+        index = slice(None) if joints is None else np.asarray(joints)
+        self._state[index, 1] = velocity
+        self._state[index, 2] = velocity
+        self._state[index, 3] = acceleration
+        if position is None:
+            self._pending[index] = True
+        else:
+            self._state[index, 0] = position
+            self._pending[index] = False
+
+    def run(self, y: ArrayLike, h: Optional[ArrayLike] = None,
+            reset: Optional[np.ndarray] = None) -> Estimate:
+        """Process a block of samples and return their estimates.
+
+        Args:
+            y: Angles, shape (T, J) or, for one joint, (T,). Non-finite values
+                skip that joint's sample (state kept, outputs NaN).
+            h: Steps: scalar, (T,) or (T, J); default the constructor's ``h``.
+            reset: Optional (T, J) bool, re-initialise the joint at that sample.
+
+        Returns:
+            Estimates shaped like ``y``.
+        """
+        samples = np.asarray(y, dtype=np.float64)
+        one_joint = samples.ndim == 1
+        if one_joint:
+            samples = samples[:, None]
+        if samples.ndim != 2 or samples.shape[1] != self.n_joints:
+            raise ValueError(f'y of shape {np.shape(y)} does not fit '
+                             f'{self.n_joints} joint(s)')
+        shape = samples.shape
+        steps = as_steps(self.h if h is None else h, shape, ~self._pending)
+        resets = (np.broadcast_to(self._no_reset[:1], shape) if reset is None
+                  else np.broadcast_to(np.asarray(reset, dtype=bool), shape))
+        position = np.empty(shape)
+        velocity = np.empty(shape)
+        acceleration = np.empty(shape)
+        run_cascade(samples, steps, resets, self._coefficients, self._state,
+                    self._pending, position, velocity, acceleration,
+                    self.inside_count)
+        if one_joint:
+            return Estimate(position[:, 0], velocity[:, 0], acceleration[:, 0])
+        return Estimate(position, velocity, acceleration)
+
+    def step(self, y: ArrayLike, h: Optional[ArrayLike] = None) -> Estimate:
+        """Process one sample of every joint (the lean path of the 1 kHz node).
+
+        Args:
+            y: Length-J angles (NaN skips a joint).
+            h: Step since the previous sample: scalar or length-J.
+
+        Returns:
+            Estimate of length-J arrays.
+        """
+        self._sample[0] = y
+        self._steps[0] = self.h if h is None else h
+        used = self._steps[0, ~self._pending]
+        if not (np.isfinite(used).all() and (used > 0).all()):
+            raise ValueError(f'h = {h!r} must be positive and finite')
+        out = np.empty((3, 1, self.n_joints))
+        run_cascade(self._sample, self._steps, self._no_reset,
+                    self._coefficients, self._state, self._pending, out[0],
+                    out[1], out[2], self.inside_count)
+        return Estimate(out[0, 0], out[1, 0], out[2, 0])
+
+
+def cascade(y: ArrayLike, h: ArrayLike, params: Optional[CascadeParams] = None
+            ) -> Estimate:
+    """Run the SIHD-2 cascade over whole signals (batch form of :class:`Cascade`).
+
+    Args:
+        y: Output-shaft angles (already divided by the gear ratio), (T,) or (T, J).
+        h: Steps: scalar or length-T (``h[k] = t_k - t_{k-1}``, ``h[0]`` unused),
+            or (T, J) per joint.
+        params: Parameters; the paper's eq. 32 when None.
+
+    Returns:
+        Estimate with arrays shaped like ``y``.
+    """
+    samples = np.asarray(y, dtype=np.float64)
+    n_joints = 1 if samples.ndim == 1 else samples.shape[1]
+    estimator = Cascade(params or CascadeParams.paper(), n_joints)
+    return estimator.run(samples, h)

@@ -1,0 +1,92 @@
+"""Diop et al. sliding polynomial observer (paper §5.3) as FIR filters.
+
+With uniform sampling the least-squares polynomial over a sliding window is
+linear in the samples, so each derivative at the evaluation point is a fixed
+FIR filter (the Savitzky–Golay idea). The taps are built on a scaled abscissa
+with a QR solve, since ``scipy.signal.savgol_coeffs`` loses accuracy at
+window 2000 / degree 4 (design notes §4).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.signal import oaconvolve
+
+from sihd_ros.estimation.cascade import ArrayLike, Estimate
+
+EVALUATION_POINTS = ('center', 'end')
+
+
+def window_offset(window: int, at: str) -> int:
+    """Index, inside a window of ``window + 1`` samples, of the evaluation point."""
+    if at not in EVALUATION_POINTS:
+        raise ValueError(f'at = {at!r} must be one of {EVALUATION_POINTS}')
+    return window if at == 'end' else window // 2
+
+
+def diop_taps(window: int, degree: int, h: float, at: str = 'center') -> np.ndarray:
+    """Return the (3, window + 1) taps giving value, velocity and acceleration.
+
+    Row ``d`` applied to samples ``y[start : start + window + 1]`` (as a dot
+    product) gives the d-th derivative of the least-squares polynomial at the
+    evaluation point.
+
+    Args:
+        window: w, the window spans w + 1 samples.
+        degree: N, the polynomial degree (1 <= N <= w).
+        h: Sampling period (s).
+        at: ``'center'`` (zero lag, offline) or ``'end'`` (causal).
+    """
+    if not (isinstance(window, (int, np.integer)) and window >= 1):
+        raise ValueError(f'window = {window!r} must be an integer >= 1')
+    if not (isinstance(degree, (int, np.integer)) and 1 <= degree <= window):
+        raise ValueError(f'degree = {degree!r} must be an integer in [1, window]')
+    if not (math.isfinite(h) and h > 0):
+        raise ValueError(f'h = {h!r} must be positive and finite')
+    position = window_offset(window, at)
+    # Abscissa in window lengths about the evaluation point: well conditioned.
+    x = (np.arange(window + 1) - position) / window
+    q, r = np.linalg.qr(np.vander(x, degree + 1, increasing=True))
+    pseudo_inverse = np.linalg.solve(r, q.T)  # row n: coefficient of x^n
+    span = window * h
+    taps = np.zeros((3, window + 1))
+    for d in range(min(degree, 2) + 1):
+        taps[d] = math.factorial(d) * pseudo_inverse[d] / span ** d
+    return taps
+
+
+def diop(y: ArrayLike, h: float, window: int = 2000, degree: int = 4,
+         at: str = 'center') -> Estimate:
+    """Estimate angle, velocity and acceleration with the Diop et al. observer.
+
+    Args:
+        y: Samples, (T,) or (T, J), uniformly spaced by ``h``; finite.
+        h: Sampling period (s).
+        window: w (the paper's W = 2000; the fit uses w + 1 samples).
+        degree: N (the paper's 4).
+        at: ``'end'``: output i fits samples i-w … i (causal, lags);
+            ``'center'``: output i fits i-w/2 … i+w/2 (offline, zero lag).
+
+    Returns:
+        Estimate shaped like ``y``, NaN where the window is incomplete.
+    """
+    samples = np.asarray(y, dtype=np.float64)
+    taps = diop_taps(window, degree, float(h), at)
+    position = window_offset(window, at)
+    n = samples.shape[0]
+    out = [np.full(samples.shape, np.nan) for _ in range(3)]
+    if n <= window:
+        return Estimate(*out)
+    # Encoder angles can be hundreds of radians: filter the deviation from the
+    # first sample (the value taps sum to 1, the derivative taps to 0).
+    offset = samples[:1]
+    deviation = samples - offset
+    kernel_shape = (window + 1,) + (1,) * (samples.ndim - 1)
+    valid = slice(position, n - window + position)
+    for d in range(3):
+        kernel = taps[d, ::-1].reshape(kernel_shape)
+        out[d][valid] = oaconvolve(deviation, kernel, mode='valid', axes=0)
+    out[0][valid] += offset
+    return Estimate(*out)

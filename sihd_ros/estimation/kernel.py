@@ -1,0 +1,121 @@
+"""The SIHD-2 cascade kernel (design notes §2–§3), shared by batch and streaming use.
+
+State layout per joint: ``(z1, z2)`` of stage 1 then ``(z1, z2)`` of stage 2.
+Parameter layout: see :meth:`CascadeParams.as_array`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sihd_ros.estimation._jit import jit
+
+
+@jit
+def sihd2_step(y, z1, z2, h, alpha, mu, lambda_a, lambda_b, theta_a, theta_b):
+    """Advance one SIHD-2 differentiator by one sample (paper eq. 27).
+
+    Args:
+        y: Input sample.
+        z1: Estimate of the input before the sample.
+        z2: Estimate of its derivative before the sample.
+        h: Step since the previous sample, > 0.
+        alpha: Homogeneity exponent in [0.5, 1).
+        mu: Scaling gain.
+        lambda_a: Gain of the z1 correction.
+        lambda_b: Gain of the z2 correction.
+        theta_a: Noise parameter of projector N1.
+        theta_b: Noise parameter of projector N2.
+
+    Returns:
+        ``(z1, z2, inside)``: the new state and whether the error was inside
+        the first projector's domain (E = 1).
+    """
+    e = y - z1
+    abs_e = abs(e)
+    root = abs_e ** (1.0 - alpha)  # |e|^(1-α), the one power evaluated
+    inside = (1.0 - theta_a) * root < lambda_a * mu * h
+    if inside:
+        # h·λa·μ·|e|^α·N1 with N1 = (1-θa)[e]^(1-α)/(λa·μ·h) is exactly (1-θa)·e.
+        z1_correction = (1.0 - theta_a) * e
+        if (1.0 - theta_b) * root * root < lambda_b * mu * mu * h * h:
+            # Likewise h·λb·μ²·|e|^(2α-1)·N2 is exactly (1-θb)·e/h.
+            z2_correction = (1.0 - theta_b) * e / h
+        else:
+            # Outside SD', |e| > 0, so |e|^(2α-1) = |e| / |e|^(2(1-α)) is safe.
+            z2_correction = h * lambda_b * mu * mu * math.copysign(abs_e / (root * root), e)
+    else:
+        # Outside SD, |e|^(1-α) > λa·μ·h/(1-θa) > 0, so the division is safe.
+        z1_correction = h * lambda_a * mu * math.copysign(abs_e / root, e)
+        z2_correction = 0.0
+    z2_new = z2 + z2_correction
+    return z1 + h * z2_new + z1_correction, z2_new, inside
+
+
+@jit
+def run_cascade(y, h, reset, coefficients, state, pending, position, velocity,
+                acceleration, inside_count):
+    """Run the cascade over ``T`` samples of ``J`` joints, updating the state in place.
+
+    A non-finite input skips that joint's sample: its state is kept and its
+    outputs are NaN. A joint whose ``pending`` flag is set (or whose ``reset``
+    is set at sample k) is initialised from its next finite input: stage 1
+    ``z1 = y``, stage 2 ``z1`` = the stage-1 ``z2`` seed; the sample's output
+    is that initial state, and its step ``h`` is not used. A ``reset`` also
+    zeroes the velocity and acceleration seeds.
+
+    Args:
+        y: Inputs, shape (T, J).
+        h: Steps, shape (T, J) (may be a broadcast view).
+        reset: Re-initialise at that sample, shape (T, J) bool (may be a view).
+        coefficients: Packed parameters (10,).
+        state: (J, 4) float state, updated in place.
+        pending: (J,) bool, joints waiting for their first input; updated.
+        position: Output (T, J), stage-1 z1.
+        velocity: Output (T, J), stage-1 z2.
+        acceleration: Output (T, J), stage-2 z2.
+        inside_count: (J, 2) int counts of E = 1 per stage, updated.
+    """
+    alpha = coefficients[0]
+    mu = coefficients[1]
+    n_samples, n_joints = y.shape
+    # Joints are independent: one joint at a time keeps its state in registers.
+    for j in range(n_joints):
+        z1a, z2a, z1b, z2b = state[j, 0], state[j, 1], state[j, 2], state[j, 3]
+        waiting = pending[j]
+        inside_a = 0
+        inside_b = 0
+        for k in range(n_samples):
+            sample = y[k, j]
+            if not math.isfinite(sample):
+                position[k, j] = np.nan
+                velocity[k, j] = np.nan
+                acceleration[k, j] = np.nan
+                continue
+            if reset[k, j]:
+                z2a = 0.0
+                z2b = 0.0
+                waiting = True
+            if waiting:
+                waiting = False
+                z1a = sample
+                z1b = z2a
+            else:
+                step = h[k, j]
+                z1a, z2a, inside = sihd2_step(
+                    sample, z1a, z2a, step, alpha, mu, coefficients[2],
+                    coefficients[3], coefficients[4], coefficients[5])
+                inside_a += inside
+                z1b, z2b, inside = sihd2_step(
+                    z2a, z1b, z2b, step, alpha, mu, coefficients[6],
+                    coefficients[7], coefficients[8], coefficients[9])
+                inside_b += inside
+            position[k, j] = z1a
+            velocity[k, j] = z2a
+            acceleration[k, j] = z2b
+        state[j, 0], state[j, 1], state[j, 2], state[j, 3] = z1a, z2a, z1b, z2b
+        pending[j] = waiting
+        inside_count[j, 0] += inside_a
+        inside_count[j, 1] += inside_b

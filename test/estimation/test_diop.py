@@ -1,0 +1,66 @@
+"""Diop et al. observer as FIR filters, against per-window least squares."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sihd_ros.estimation import diop, diop_taps
+from sihd_ros.estimation.reference import diop_reference
+
+H = 1e-3
+
+
+@pytest.mark.parametrize('at', ['center', 'end'])
+@pytest.mark.parametrize('degree', [2, 3, 4])
+def test_exact_on_polynomials_with_offset(at: str, degree: int) -> None:
+    t = np.arange(8001) * H
+    coef = [500.0, 1.3, -0.7, 0.25, -0.04][:degree + 1]
+    poly = np.polynomial.Polynomial(coef)
+    est = diop(poly(t), H, window=2000, degree=degree, at=at)
+    lag = 2000 if at == 'end' else 1000
+    valid = slice(lag, t.size - 2000 + lag)
+    assert np.isnan(est.velocity[:lag]).all()
+    assert np.isnan(est.velocity[valid.stop:]).all()
+    np.testing.assert_allclose(est.position[valid], poly(t[valid]), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(est.velocity[valid], poly.deriv(1)(t[valid]),
+                               rtol=0, atol=1e-8)
+    np.testing.assert_allclose(est.acceleration[valid], poly.deriv(2)(t[valid]),
+                               rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize('at', ['center', 'end'])
+def test_equals_per_window_least_squares(at: str) -> None:
+    rng = np.random.default_rng(5)
+    n = 9000
+    t = np.arange(n) * H
+    y = np.stack([300 + np.sin(2 * t) + 1e-3 * rng.standard_normal(n),
+                  -120 + np.cumsum(rng.standard_normal(n)) * 1e-3], axis=1)
+    est = diop(y, H, window=2000, degree=4, at=at)
+    lag = 2000 if at == 'end' else 1000
+    for index in rng.integers(lag, n - 2000 + lag, 12):
+        for j in range(2):
+            want = diop_reference(y[:, j], H, int(index), 2000, 4, at)
+            got = [est.position[index, j], est.velocity[index, j],
+                   est.acceleration[index, j]]
+            np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-9)
+
+
+def test_taps_sum_to_one_and_zero_where_savgol_coeffs_fails() -> None:
+    for at in ('center', 'end'):
+        taps = diop_taps(2000, 4, H, at)
+        assert taps[0].sum() == pytest.approx(1.0, abs=1e-12)
+        assert taps[1].sum() == pytest.approx(0.0, abs=1e-9)
+        assert taps[2].sum() == pytest.approx(0.0, abs=1e-9)
+
+
+def test_short_signal_is_all_nan_and_bad_arguments_are_refused() -> None:
+    assert np.isnan(diop(np.zeros(100), H).velocity).all()
+    with pytest.raises(ValueError, match='at'):
+        diop(np.zeros(5000), H, at='middle')
+    with pytest.raises(ValueError, match='degree'):
+        diop(np.zeros(5000), H, window=10, degree=11)
+    with pytest.raises(ValueError, match='window'):
+        diop(np.zeros(5000), H, window=0)
+    with pytest.raises(ValueError, match='h'):
+        diop(np.zeros(5000), -H)
