@@ -1,0 +1,25 @@
+# sihd_ros parameters for CRAFT: the paper's eq. 32 (Michel et al. 2024, §5.4).
+# One file for the live node (--ros-args --params-file) and sihd_replay (--params).
+sihd_node:
+  ros__parameters:
+    joint_names: [winch_1, winch_2, winch_3, winch_4, winch_5, winch_6, winch_7, winch_8]
+    gear_ratio: 8.0          # JointState position is the motor angle; output = motor / 8
+    sample_period: 0.001     # h (s) when a stamp is zero; otherwise h = stamp difference
+    max_gap: 0.05            # a longer gap (s) between a joint's samples resets it
+    # SIHD-2 stage 1 (velocity) and stage 2 (acceleration), shared alpha and mu.
+    alpha: 0.95
+    mu: 1.0
+    lambda_1: 210.0
+    lambda_2: 210.0
+    theta_1: 0.9
+    lambda_3: 525.0
+    lambda_4: 525.0
+    theta_2: 0.999
+    # Advanced: a separate theta for projector N2 of a stage (-1: same as theta_N).
+    theta_1b: -1.0
+    theta_2b: -1.0
+    # Node only.
+    qos_reliability: best_effort   # receives from reliable and best-effort publishers
+    qos_depth: 100
+    diagnostics_period: 1.0
+    stall_timeout: 0.1

@@ -1,0 +1,1 @@
+"""Bag input and output: batch CDR codecs, JointState reading, bag writing."""

@@ -1,0 +1,155 @@
+"""Batch CDR encoding and decoding of fixed-layout JointState / JointTrajectory.
+
+Per-message (de)serialisation in Python costs microseconds a message; at 1 kHz a
+ten-minute bag is 600 k messages per topic. When the joint names and frame id
+are fixed, every message has the same byte layout, so a whole block is built or
+read as one (T, L) byte array with numpy. The tests check every layout against
+rosbags' own serialiser.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+
+#: CDR little-endian encapsulation header (XCDR1, as rclpy writes it).
+CDR_LE = b'\x00\x01\x00\x00'
+
+
+@dataclass
+class _Builder:
+    """Appends CDR fields to a template and remembers where the variable parts are."""
+
+    data: bytearray = field(default_factory=bytearray)
+
+    def align(self, size: int) -> None:
+        self.data += b'\x00' * (-len(self.data) % size)
+
+    def u32(self, value: int) -> int:
+        self.align(4)
+        offset = len(self.data)
+        self.data += int(value).to_bytes(4, 'little')
+        return offset
+
+    def string(self, text: str) -> None:
+        encoded = text.encode()
+        self.u32(len(encoded) + 1)
+        self.data += encoded + b'\x00'
+
+    def strings(self, texts: Sequence[str]) -> None:
+        self.u32(len(texts))
+        for text in texts:
+            self.string(text)
+
+    def doubles(self, count: int) -> int:
+        """Append a sequence<double> of ``count`` zeros; return its first byte."""
+        self.u32(count)
+        if count:
+            self.align(8)
+        offset = len(self.data)
+        self.data += b'\x00' * (8 * count)
+        return offset
+
+    def header(self, frame_id: str) -> int:
+        offset = self.u32(0)  # stamp.sec, then stamp.nanosec
+        self.u32(0)
+        self.string(frame_id)
+        return offset
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Byte layout of one fixed-shape message type.
+
+    Attributes:
+        template: The whole serialised message (with the CDR header) with
+            zero stamps and values.
+        stamp: Offset of ``header.stamp.sec`` in the message bytes.
+        arrays: Offset of each double array, in field order, and its length.
+    """
+
+    template: np.ndarray
+    stamp: int
+    arrays: tuple[tuple[int, int], ...]
+
+    @property
+    def size(self) -> int:
+        """Length of one message in bytes."""
+        return self.template.size
+
+    def constant_mask(self) -> np.ndarray:
+        """Boolean mask of the bytes that are the same in every message."""
+        mask = np.ones(self.size, dtype=bool)
+        mask[self.stamp:self.stamp + 8] = False
+        for offset, count in self.arrays:
+            mask[offset:offset + 8 * count] = False
+        return mask
+
+    def encode(self, stamps_ns: np.ndarray, *arrays: np.ndarray) -> np.ndarray:
+        """Build T messages: returns a (T, size) uint8 array, one message a row.
+
+        Args:
+            stamps_ns: (T,) header stamps in integer nanoseconds.
+            *arrays: One (T, count) float array per double array of the layout.
+        """
+        stamps = np.asarray(stamps_ns, dtype=np.int64)
+        out = np.tile(self.template, (stamps.size, 1))
+        stamp = np.empty((stamps.size, 2), dtype='<u4')
+        stamp[:, 0] = (stamps // 1_000_000_000).astype('<i4').view('<u4')
+        stamp[:, 1] = stamps % 1_000_000_000
+        out[:, self.stamp:self.stamp + 8] = stamp.view(np.uint8)
+        for (offset, count), values in zip(self.arrays, arrays):
+            block = np.ascontiguousarray(values, dtype='<f8').reshape(stamps.size, count)
+            out[:, offset:offset + 8 * count] = block.view(np.uint8)
+        return out
+
+    def decode(self, messages: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Read stamps and arrays back from a (T, size) uint8 array of messages."""
+        stamp = np.ascontiguousarray(messages[:, self.stamp:self.stamp + 8]).view('<u4')
+        stamps = (stamp[:, 0].view('<i4').astype(np.int64) * 1_000_000_000
+                  + stamp[:, 1].astype(np.int64))
+        arrays = [np.ascontiguousarray(messages[:, o:o + 8 * n]).view('<f8')
+                  for o, n in self.arrays]
+        return stamps, arrays
+
+
+def joint_state_layout(names: Sequence[str], lengths: Optional[Sequence[int]] = None,
+                       frame_id: str = '') -> Layout:
+    """Layout of a sensor_msgs/JointState.
+
+    Args:
+        names: Joint names.
+        lengths: Lengths of position, velocity and effort; default
+            ``(len(names), 0, 0)``.
+        frame_id: Header frame id.
+    """
+    body = _Builder()
+    stamp = body.header(frame_id)
+    body.strings(names)
+    counts = (len(names), 0, 0) if lengths is None else tuple(lengths)
+    arrays = tuple((body.doubles(n), n) for n in counts)
+    data = CDR_LE + bytes(body.data)
+    return Layout(np.frombuffer(data, dtype=np.uint8), stamp + 4,
+                  tuple((o + 4, c) for o, c in arrays))
+
+
+def joint_trajectory_layout(names: Sequence[str], frame_id: str = '') -> Layout:
+    """Layout of a trajectory_msgs/JointTrajectory holding one point.
+
+    The point carries positions, velocities and accelerations (no effort) and
+    ``time_from_start`` 0, as the node and the simulator publish it.
+    """
+    body = _Builder()
+    stamp = body.header(frame_id)
+    body.strings(names)
+    body.u32(1)
+    n = len(names)
+    arrays = tuple((body.doubles(n), n) for _ in range(3))
+    body.doubles(0)  # effort
+    body.u32(0)  # time_from_start.sec
+    body.u32(0)  # time_from_start.nanosec
+    data = CDR_LE + bytes(body.data)
+    return Layout(np.frombuffer(data, dtype=np.uint8), stamp + 4,
+                  tuple((o + 4, c) for o, c in arrays))

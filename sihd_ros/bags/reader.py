@@ -1,0 +1,257 @@
+"""Reading JointState (and ground truth) from rosbag2, bare MCAP and ROS 1 bags."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterator, Optional, Sequence
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+
+from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout, Layout
+from sihd_ros.bags.writer import TYPESTORE
+from sihd_ros.estimator import map_joints, NON_FINITE, UNDECODABLE
+
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+JOINT_TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
+#: Messages decoded per block: bounds the raw bytes held at once.
+BLOCK = 50_000
+#: Distinct fast layouts tried before the rest is decoded one by one.
+MAX_LAYOUTS = 8
+
+
+class BagError(Exception):
+    """A bag cannot be read as asked; the message names the file."""
+
+
+@dataclass
+class JointStates:
+    """JointState messages of one topic, mapped onto the configured joints.
+
+    Attributes:
+        joint_names: Configured joints (column order).
+        stamps_ns: (T,) header stamps of the messages kept.
+        log_times_ns: (T,) bag log times of the messages kept.
+        motor_angles: (T, J) positions, NaN where a joint is absent or not finite.
+        messages: Messages on the topic, kept or not.
+        rejected: Rejected messages and skipped samples, by reason.
+        unknown_names: Names seen that are not configured (ignored).
+    """
+
+    joint_names: tuple[str, ...]
+    stamps_ns: np.ndarray
+    log_times_ns: np.ndarray
+    motor_angles: np.ndarray
+    messages: int
+    rejected: Counter = field(default_factory=Counter)
+    unknown_names: int = 0
+
+
+@dataclass(frozen=True)
+class GroundTruth:
+    """Exact output-shaft values from ``/craft/ground_truth``, in configured order."""
+
+    stamps_ns: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+class _JointStateDecoder:
+    """Decodes blocks of raw JointState messages, fast where the layout is fixed."""
+
+    def __init__(self, joint_names: Sequence[str], deserialize: Callable[[bytes, str], object],
+                 fixed_layouts: bool) -> None:
+        self.index = {name: j for j, name in enumerate(joint_names)}
+        self.deserialize = deserialize
+        self.fixed_layouts = fixed_layouts  # CDR (ROS 2) only
+        self.layouts: list[tuple[Layout, np.ndarray, np.ndarray, np.ndarray]] = []
+        self.rejected: Counter = Counter()
+        self.unknown = 0
+
+    def _learn(self, message) -> None:
+        """Add the fixed layout of a well-formed, fully finite message."""
+        names = list(message.name)
+        n = len(names)
+        lengths = (len(message.position), len(message.velocity), len(message.effort))
+        if (len(self.layouts) >= MAX_LAYOUTS or not self.fixed_layouts or n == 0 or lengths[0] != n
+                or len(set(names)) != n):
+            return
+        layout = joint_state_layout(names, lengths, message.header.frame_id)
+        known = np.array([name in self.index for name in names])
+        columns = np.array([self.index.get(name, -1) for name in names])
+        self.layouts.append((layout, layout.constant_mask(), known, columns))
+
+    def decode(self, raws: list[bytes], log_times: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return (stamps, log_times, motor angles) of the messages kept."""
+        n = len(raws)
+        lengths = np.fromiter(map(len, raws), dtype=np.int64, count=n)
+        stamps = np.zeros(n, dtype=np.int64)
+        angles = np.full((n, len(self.index)), np.nan)
+        keep = np.zeros(n, dtype=bool)
+        done = np.zeros(n, dtype=bool)
+        while not done.all():
+            for layout, mask, known, columns in self.layouts:
+                candidates = np.flatnonzero(~done & (lengths == layout.size))
+                if candidates.size == 0:
+                    continue
+                block = np.frombuffer(b''.join([raws[i] for i in candidates]),
+                                      dtype=np.uint8).reshape(-1, layout.size)
+                match = (block[:, mask] == layout.template[mask]).all(axis=1)
+                rows = candidates[match]
+                if rows.size == 0:
+                    continue
+                block_stamps, arrays = layout.decode(block[match])
+                positions = arrays[0]
+                done[rows] = True
+                self.unknown += int((~known).sum()) * rows.size
+                if not known.any():
+                    self.rejected['no_configured_joint'] += rows.size
+                    continue
+                values = positions[:, known]
+                finite = np.isfinite(values)
+                if not finite.all():
+                    self.rejected[NON_FINITE] += int((~finite).sum())
+                angles[rows[:, None], columns[known][None, :]] = np.where(
+                    finite, values, np.nan)
+                stamps[rows] = block_stamps
+                keep[rows] = True
+            pending = np.flatnonzero(~done)
+            if pending.size == 0:
+                break
+            k = int(pending[0])
+            done[k] = True
+            self._decode_one(raws[k], k, stamps, angles, keep)
+        return stamps[keep], log_times[keep], angles[keep]
+
+    def _decode_one(self, raw: bytes, k: int, stamps: np.ndarray, angles: np.ndarray,
+                    keep: np.ndarray) -> None:
+        """Decode one message the slow way; learn its layout for the next ones."""
+        try:
+            message = self.deserialize(raw, JOINT_STATE)
+        except Exception:  # noqa: B902 - any decoding failure is one bad message
+            self.rejected[UNDECODABLE] += 1
+            return
+        row = map_joints(self.index, list(message.name), message.position)
+        self.unknown += row.unknown
+        if row.rejected is not None:
+            self.rejected[row.rejected] += 1
+            return
+        if row.non_finite:
+            self.rejected[NON_FINITE] += row.non_finite
+        stamp = message.header.stamp
+        stamps[k] = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+        angles[k] = row.motor_angles
+        keep[k] = True
+        self._learn(message)
+
+
+def _open(path: Path) -> AnyReader:
+    if not Path(path).exists():
+        raise BagError(f'{path}: no such bag')
+    try:
+        reader = AnyReader([Path(path)], default_typestore=TYPESTORE)
+        reader.open()
+    except Exception as error:  # noqa: B902 - rosbags raises many types
+        raise BagError(f'{path}: cannot open bag: {error}') from None
+    return reader
+
+
+def _connections(reader: AnyReader, path: Path, topic: str, msgtype: str) -> list:
+    connections = [c for c in reader.connections if c.topic == topic]
+    if not connections:
+        topics = ', '.join(sorted({c.topic for c in reader.connections})) or 'none'
+        raise BagError(f'{path}: no topic {topic} (topics: {topics})')
+    wrong = [c.msgtype for c in connections if c.msgtype != msgtype]
+    if wrong:
+        raise BagError(f'{path}: topic {topic} has type {wrong[0]}, not {msgtype}')
+    return connections
+
+
+def _blocks(reader: AnyReader, connections: list, path: Path
+            ) -> Iterator[tuple[str, list[bytes], np.ndarray]]:
+    """Yield (topic, raw messages, log times) blocks, in log-time order."""
+    raws: dict[str, list[bytes]] = {}
+    times: dict[str, list[int]] = {}
+    try:
+        for connection, log_time, raw in reader.messages(connections=connections):
+            raws.setdefault(connection.topic, []).append(raw)
+            times.setdefault(connection.topic, []).append(log_time)
+            if len(raws[connection.topic]) >= BLOCK:
+                yield connection.topic, raws.pop(connection.topic), np.array(
+                    times.pop(connection.topic), dtype=np.int64)
+    except Exception as error:  # noqa: B902 - corrupt chunks surface as many types
+        raise BagError(f'{path}: bag is corrupt or truncated: {error}') from None
+    for topic, block in raws.items():
+        yield topic, block, np.array(times[topic], dtype=np.int64)
+
+
+def read_bag(path: Path, topic: str, joint_names: Sequence[str],
+             truth_topic: Optional[str] = None,
+             progress: Optional[Callable[[int], None]] = None
+             ) -> tuple[JointStates, Optional[GroundTruth]]:
+    """Read a JointState topic (and, when present, the ground truth) in one pass.
+
+    Args:
+        path: rosbag2 directory, bare ``.mcap`` file, or ROS 1 ``.bag``.
+        topic: JointState topic.
+        joint_names: Configured joints.
+        truth_topic: JointTrajectory ground-truth topic, read when in the bag.
+        progress: Called with the number of messages read, per block.
+
+    Raises:
+        BagError: Missing, unreadable or corrupt bag, missing topic, wrong type,
+            or no configured joint in any message.
+    """
+    reader = _open(path)
+    try:
+        connections = _connections(reader, path, topic, JOINT_STATE)
+        truth_connections = []
+        if truth_topic and any(c.topic == truth_topic for c in reader.connections):
+            truth_connections = _connections(reader, path, truth_topic, JOINT_TRAJECTORY)
+        decoder = _JointStateDecoder(joint_names, reader.deserialize, fixed_layouts=reader.is2)
+        parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        truth_raws: list[bytes] = []
+        messages = 0
+        for block_topic, raws, times in _blocks(reader, connections + truth_connections, path):
+            if block_topic == topic:
+                messages += len(raws)
+                parts.append(decoder.decode(raws, times))
+            else:
+                truth_raws.extend(raws)
+            if progress is not None:
+                progress(len(raws))
+    finally:
+        reader.close()
+    stamps, log_times, angles = (np.concatenate(p) for p in zip(*parts)) if parts else (
+        np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, len(joint_names))))
+    if not np.isfinite(angles).any():
+        raise BagError(f'{path}: no sample of the configured joints '
+                       f'({", ".join(joint_names)}) on {topic}')
+    states = JointStates(tuple(joint_names), stamps, log_times, angles, messages,
+                         decoder.rejected, decoder.unknown)
+    truth = _decode_truth(truth_raws, joint_names) if truth_raws else None
+    return states, truth
+
+
+def _decode_truth(raws: list[bytes], joint_names: Sequence[str]) -> Optional[GroundTruth]:
+    """Decode ground-truth JointTrajectory messages (fixed layout, as sihd_sim writes)."""
+    first = TYPESTORE.deserialize_cdr(raws[0], JOINT_TRAJECTORY)
+    names = list(first.joint_names)
+    if not set(joint_names) <= set(names):
+        return None
+    layout = joint_trajectory_layout(names, first.header.frame_id)
+    lengths = np.fromiter(map(len, raws), dtype=np.int64, count=len(raws))
+    if not (lengths == layout.size).all():
+        return None
+    block = np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(-1, layout.size)
+    mask = layout.constant_mask()
+    if not (block[:, mask] == layout.template[mask]).all():
+        return None
+    stamps, (position, velocity, acceleration) = layout.decode(block)
+    columns = [names.index(name) for name in joint_names]
+    return GroundTruth(stamps, position[:, columns], velocity[:, columns],
+                       acceleration[:, columns])

@@ -1,0 +1,98 @@
+"""Per-joint sample steps from header stamps, shared by the node and the replay.
+
+The step of a joint's sample is the difference of its stamp and the stamp of
+that joint's previous accepted sample (drivers may split joints across
+messages, and stamps come from the drive's clock, so arrival jitter never
+enters the estimate).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sihd_ros.estimation._jit import jit
+
+#: Status of one joint's sample.
+ACCEPTED = 0
+FIRST = 1  # first sample of the joint: initialises its estimator
+GAP_RESET = 2  # gap longer than max_gap: reset, initialise from this sample
+BACKWARDS_RESET = 3  # stamp went backwards (replayed/restarted bag): reset
+NOT_ADVANCING = 4  # same stamp as the previous sample: rejected
+ZERO_STAMP = 5  # zero stamp: accepted with the nominal step
+ABSENT = 6  # no finite sample of this joint in the message
+STATUS_NAMES = ('accepted', 'first', 'gap_reset', 'backwards_reset',
+                'not_advancing', 'zero_stamp', 'absent')
+
+
+@jit
+def sample_steps(stamps_ns, present, last_ns, has_last, nominal_step, max_gap_ns,
+                 steps, reset, status):
+    """Classify every joint sample and compute its step (s).
+
+    Args:
+        stamps_ns: (T,) int64 header stamps.
+        present: (T, J) bool, the joint has a finite sample in that message.
+        last_ns: (J,) int64 stamp of each joint's last accepted sample; updated.
+        has_last: (J,) bool, ``last_ns`` is valid; updated.
+        nominal_step: Step (s) for zero stamps.
+        max_gap_ns: Longest gap that does not reset.
+        steps: (T, J) float output, the step of accepted samples.
+        reset: (T, J) bool output, the estimator re-initialises there.
+        status: (T, J) int8 output, one of the status constants.
+    """
+    n_samples, n_joints = present.shape
+    for k in range(n_samples):
+        stamp = stamps_ns[k]
+        for j in range(n_joints):
+            steps[k, j] = nominal_step
+            reset[k, j] = False
+            if not present[k, j]:
+                status[k, j] = ABSENT
+                continue
+            if stamp == 0:
+                status[k, j] = ZERO_STAMP
+                continue
+            if not has_last[j]:
+                status[k, j] = FIRST
+            else:
+                gap = stamp - last_ns[j]
+                if gap == 0:
+                    status[k, j] = NOT_ADVANCING
+                    continue
+                if gap < 0:
+                    status[k, j] = BACKWARDS_RESET
+                    reset[k, j] = True
+                elif gap > max_gap_ns:
+                    status[k, j] = GAP_RESET
+                    reset[k, j] = True
+                else:
+                    status[k, j] = ACCEPTED
+                    steps[k, j] = gap * 1e-9
+            last_ns[j] = stamp
+            has_last[j] = True
+
+
+class SampleClock:
+    """Streaming state of :func:`sample_steps` for J joints."""
+
+    def __init__(self, n_joints: int, nominal_step: float, max_gap: float) -> None:
+        self.nominal_step = float(nominal_step)
+        self.max_gap = float(max_gap)
+        self.last_ns = np.zeros(n_joints, dtype=np.int64)
+        self.has_last = np.zeros(n_joints, dtype=bool)
+
+    def forget(self, joints=None) -> None:
+        """Forget the last stamp of the chosen joints (all when None)."""
+        self.has_last[slice(None) if joints is None else joints] = False
+
+    def classify(self, stamps_ns: np.ndarray, present: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return (steps, reset, status), each (T, J), continuing the state."""
+        shape = present.shape
+        steps = np.empty(shape)
+        reset = np.empty(shape, dtype=bool)
+        status = np.empty(shape, dtype=np.int8)
+        sample_steps(np.asarray(stamps_ns, dtype=np.int64), present, self.last_ns,
+                     self.has_last, self.nominal_step, int(round(self.max_gap * 1e9)),
+                     steps, reset, status)
+        return steps, reset, status

@@ -1,0 +1,174 @@
+"""The winch estimator: JointState content in, per-joint SIHD-2 estimates out.
+
+Glue between messages and the estimation core, shared by the live node (one
+message at a time) and the replay tool (a whole bag at once): name mapping,
+validation, gear ratio, per-joint steps from stamps, resets, counters. Both
+call :meth:`WinchEstimator.process`, so they give identical numbers.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+
+from sihd_ros.estimation import Cascade, Estimate
+from sihd_ros.estimation import timing
+from sihd_ros.settings import EstimatorConfig
+
+#: Reasons a whole message is rejected.
+EMPTY = 'empty'
+SHORT_POSITION = 'position_shorter_than_name'
+DUPLICATE_NAMES = 'duplicate_names'
+NO_CONFIGURED_JOINT = 'no_configured_joint'
+UNDECODABLE = 'undecodable'
+#: Reasons one joint's sample is skipped.
+NON_FINITE = 'non_finite_position'
+NOT_ADVANCING = 'stamp_not_advancing'
+
+
+@dataclass(frozen=True)
+class Row:
+    """One message mapped onto the configured joints.
+
+    Attributes:
+        motor_angles: (J,) motor-shaft angles, NaN where absent or non-finite;
+            None when the whole message is rejected.
+        rejected: Reason the message was rejected, or None.
+        non_finite: Configured joints whose position was NaN or infinite.
+        unknown: Names in the message that are not configured (ignored).
+    """
+
+    motor_angles: Optional[np.ndarray]
+    rejected: Optional[str] = None
+    non_finite: int = 0
+    unknown: int = 0
+
+
+def map_joints(index: dict[str, int], names: Sequence[str],
+               positions: Sequence[float]) -> Row:
+    """Map a message's ``name``/``position`` onto the configured joint order."""
+    if len(names) == 0:
+        return Row(None, EMPTY)
+    if len(positions) < len(names):
+        return Row(None, SHORT_POSITION)
+    if len(set(names)) != len(names):
+        return Row(None, DUPLICATE_NAMES)
+    row = np.full(len(index), np.nan)
+    unknown = 0
+    for name, value in zip(names, positions):
+        column = index.get(name)
+        if column is None:
+            unknown += 1
+        else:
+            row[column] = value
+    if unknown == len(names):
+        return Row(None, NO_CONFIGURED_JOINT, unknown=unknown)
+    named = len(names) - unknown
+    non_finite = named - int(np.isfinite(row).sum())
+    row[~np.isfinite(row)] = np.nan
+    return Row(row, non_finite=non_finite, unknown=unknown)
+
+
+@dataclass(frozen=True)
+class Result:
+    """Estimates of a block of messages.
+
+    Attributes:
+        estimate: (T, J) output-shaft angle, velocity and acceleration, NaN
+            where a joint had no accepted sample.
+        accepted: (T, J) bool, the joint's sample was used.
+        status: (T, J) int8 :mod:`~sihd_ros.estimation.timing` status.
+    """
+
+    estimate: Estimate
+    accepted: np.ndarray
+    status: np.ndarray
+
+
+class WinchEstimator:
+    """SIHD-2 cascades of the configured joints, fed with motor angles and stamps."""
+
+    def __init__(self, config: EstimatorConfig) -> None:
+        self._start(config)
+
+    def _start(self, config: EstimatorConfig) -> None:
+        """(Re)initialise every joint and counter for ``config``."""
+        self._config = config
+        self.index = {name: j for j, name in enumerate(config.joint_names)}
+        self.cascade = Cascade(config.params, len(config.joint_names), config.sample_period)
+        self.clock = timing.SampleClock(len(config.joint_names), config.sample_period,
+                                        config.max_gap)
+        #: Per-joint counts of each timing status (J, len(STATUS_NAMES)).
+        self.status_count = np.zeros((len(config.joint_names), len(timing.STATUS_NAMES)),
+                                     dtype=np.int64)
+        #: Rejected messages and skipped samples, by reason.
+        self.rejected: Counter[str] = Counter()
+
+    @property
+    def config(self) -> EstimatorConfig:
+        """The configuration in force."""
+        return self._config
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Configured joints, in output order."""
+        return self._config.joint_names
+
+    def reconfigure(self, config: EstimatorConfig) -> bool:
+        """Apply a new configuration from the next sample.
+
+        Estimator parameters change in place; new joints or gear ratio restart
+        every joint (the states would be in other units or order).
+
+        Returns:
+            Whether the estimator was re-initialised.
+        """
+        restart = (config.joint_names != self._config.joint_names
+                   or config.gear_ratio != self._config.gear_ratio)
+        if restart:
+            self._start(config)
+            return True
+        self._config = config
+        self.cascade.params = config.params
+        self.cascade.h = config.sample_period
+        self.clock.nominal_step = config.sample_period
+        self.clock.max_gap = config.max_gap
+        return False
+
+    def count(self, row: Row) -> None:
+        """Count a mapped message's rejection or skipped samples."""
+        if row.rejected is not None:
+            self.rejected[row.rejected] += 1
+        if row.non_finite:
+            self.rejected[NON_FINITE] += row.non_finite
+
+    def process(self, stamps_ns: np.ndarray, motor_angles: np.ndarray) -> Result:
+        """Estimate a block of messages.
+
+        Args:
+            stamps_ns: (T,) header stamps (ns).
+            motor_angles: (T, J) motor-shaft angles in configured order, NaN
+                where a joint is absent or its position is not finite.
+
+        Returns:
+            The estimates, which samples were used and their timing status.
+        """
+        angles = np.asarray(motor_angles, dtype=np.float64)
+        present = np.isfinite(angles)
+        steps, reset, status = self.clock.classify(stamps_ns, present)
+        accepted = present & (status != timing.NOT_ADVANCING)
+        output_angles = np.where(accepted, angles / self._config.gear_ratio, np.nan)
+        estimate = self.cascade.run(output_angles, steps, reset)
+        for code in np.unique(status):
+            self.status_count[:, code] += (status == code).sum(axis=0)
+        not_advancing = int((status == timing.NOT_ADVANCING).sum())
+        if not_advancing:
+            self.rejected[NOT_ADVANCING] += not_advancing
+        return Result(estimate, accepted, status)
+
+    def resets(self) -> int:
+        """Count the resets so far (gaps and stamps going backwards), all joints."""
+        return int(self.status_count[:, [timing.GAP_RESET, timing.BACKWARDS_RESET]].sum())

@@ -1,0 +1,1 @@
+"""Offline replay of bags with the paper's comparison (``sihd_replay``)."""

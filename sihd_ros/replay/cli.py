@@ -1,0 +1,105 @@
+"""``sihd_replay``: the node's estimator over a bag, with the paper's offline comparison."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+import sys
+from typing import Optional, Sequence
+
+from sihd_ros.bags.reader import BagError, read_bag
+from sihd_ros.bags.writer import atomic_output, bag_writer, OutputExistsError
+from sihd_ros.estimation.diop import EVALUATION_POINTS
+from sihd_ros.progress import progress_bar
+from sihd_ros.replay.pipeline import replay, ReplayOptions
+from sihd_ros.replay.report import build_report, markdown, table_1
+from sihd_ros.settings import load_config
+
+GROUND_TRUTH = '/craft/ground_truth'
+
+
+def default_output(bag: Path) -> Path:
+    """``<bag name>_sihd/`` beside the bag."""
+    bag = bag.resolve()
+    return bag.parent / f'{bag.stem if bag.is_file() else bag.name}_sihd'
+
+
+def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
+    """Parse the command line."""
+    parser = argparse.ArgumentParser(
+        prog='sihd_replay', description='Run the SIHD-2 cascade of sihd_node over a bag, '
+        'with the Diop et al. observer and backward difference, and write estimates, '
+        'report and figures.')
+    parser.add_argument('bag', type=Path, help='rosbag2 directory, .mcap file or ROS 1 .bag')
+    parser.add_argument('--params', type=Path, default=None,
+                        help="parameter YAML of sihd_node (default: the paper's values)")
+    parser.add_argument('--topic', default='/joint_states', help='JointState topic')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='output directory (default: <bag name>_sihd/ beside the bag)')
+    parser.add_argument('--force', action='store_true', help='replace an existing --out')
+    parser.add_argument('--window', type=float, nargs=2, default=(29.0, 31.0),
+                        metavar=('START', 'END'),
+                        help='σ window, seconds from the first stamp (Table 1)')
+    parser.add_argument('--diop-window', type=int, default=2000, help='W (samples)')
+    parser.add_argument('--diop-degree', type=int, default=4, help='N')
+    parser.add_argument('--diop-at', choices=EVALUATION_POINTS, default='center')
+    parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
+    parser.add_argument('--csv', action='store_true', help='also write estimates.csv')
+    return parser.parse_args(argv)
+
+
+def run(args: argparse.Namespace) -> Path:
+    """Replay and write every output; returns the output directory."""
+    config, unknown = load_config(args.params)
+    for name in unknown:
+        print(f'sihd_replay: warning: {args.params}: {name} is not a sihd_node parameter '
+              '(ignored)', file=sys.stderr)
+    if not args.window[0] < args.window[1]:
+        raise ValueError(f'--window {args.window[0]:g} {args.window[1]:g}: start must be '
+                         'before end')
+    if not 1 <= args.diop_degree <= args.diop_window:
+        raise ValueError(f'--diop-degree {args.diop_degree} must be in [1, --diop-window]')
+    options = ReplayOptions(tuple(args.window), args.diop_window, args.diop_degree,
+                            args.diop_at)
+    out = args.out or default_output(args.bag)
+    with atomic_output(out, args.force) as staging:
+        staging.mkdir()
+        with progress_bar('reading', unit='msg') as advance:
+            states, truth = read_bag(args.bag, args.topic, config.joint_names, GROUND_TRUTH,
+                                     advance)
+        csv = (staging / 'estimates.csv').open('w') if args.csv else None
+        try:
+            with bag_writer(staging / 'estimates') as writer, progress_bar(
+                    'estimating', total=states.stamps_ns.size, unit='sample') as advance:
+                data = replay(states, truth, config, options, writer, csv, advance)
+        finally:
+            if csv is not None:
+                csv.close()
+        report = build_report(states, data, config, options, str(args.bag), truth is not None)
+        (staging / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
+        (staging / 'report.md').write_text(markdown(report))
+        figures = []
+        if not args.no_plots:
+            from sihd_ros.replay.plots import all_figures
+            figures = all_figures(data, options, staging / 'figures', truth is not None)
+    print('\n'.join(table_1(report)))
+    print(f'\nwrote {out}/: estimates/ (rosbag2, {data.messages_written} messages), '
+          f'report.json, report.md' + (', estimates.csv' if args.csv else '')
+          + (f', figures/ ({len(figures)} PNG)' if figures else ''))
+    return out
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run ``sihd_replay``; returns the exit code."""
+    args = parse_args(argv)
+    try:
+        run(args)
+    except (BagError, ValueError, OutputExistsError, OSError) as error:
+        print(f'sihd_replay: error: {error}', file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

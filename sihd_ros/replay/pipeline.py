@@ -1,0 +1,279 @@
+"""Block-wise replay: the node's estimator, Diop et al. and backward difference.
+
+The input angles stay in memory (a one-hour 8-joint bag is ~0.3 GB); every
+estimate is computed, written and summarised one block at a time, so memory
+does not grow with three methods × three outputs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Optional, TextIO
+
+import numpy as np
+
+from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout
+from sihd_ros.bags.reader import GroundTruth, JointStates
+from sihd_ros.bags.writer import TYPESTORE, write_interleaved
+from sihd_ros.estimation import backward_difference, diop, Estimate
+from sihd_ros.estimator import WinchEstimator
+from sihd_ros.settings import EstimatorConfig
+
+NODE_STATES = '/sihd_node/joint_states'
+NODE_ESTIMATES = '/sihd_node/joint_estimates'
+DIOP_ESTIMATES = '/diop/joint_estimates'
+BD_ESTIMATES = '/backward_difference/joint_estimates'
+METHODS = ('backward_difference', 'sihd2', 'diop')
+QUANTITIES = ('velocity', 'acceleration')
+BLOCK_ROWS = 60_000
+#: Rows kept for plots and the lag estimate, at most, per joint.
+DECIMATED_ROWS = 200_000
+
+
+@dataclass(frozen=True)
+class ReplayOptions:
+    """What the replay computes besides the node's estimates."""
+
+    window: tuple[float, float] = (29.0, 31.0)
+    diop_window: int = 2000
+    diop_degree: int = 4
+    diop_at: str = 'center'
+
+
+@dataclass
+class _Sums:
+    """Running sums of a difference: squares, count, max |·|."""
+
+    squares: np.ndarray
+    count: np.ndarray
+    largest: np.ndarray
+
+    @classmethod
+    def zeros(cls, n: int) -> _Sums:
+        return cls(np.zeros(n), np.zeros(n, dtype=np.int64), np.zeros(n))
+
+    def add(self, difference: np.ndarray) -> None:
+        finite = np.isfinite(difference)
+        values = np.where(finite, difference, 0.0)
+        self.squares += (values ** 2).sum(axis=0)
+        self.count += finite.sum(axis=0)
+        self.largest = np.maximum(self.largest, np.abs(values).max(axis=0, initial=0.0))
+
+    def rmse(self) -> np.ndarray:
+        with np.errstate(invalid='ignore', divide='ignore'):
+            return np.where(self.count > 0, np.sqrt(self.squares / self.count), np.nan)
+
+
+@dataclass
+class ReplayData:
+    """Everything the report and the figures need, gathered block by block."""
+
+    joint_names: tuple[str, ...]
+    stamps_ns: np.ndarray
+    start_ns: int
+    diop_step: float
+    window_values: dict[tuple[str, str], list[np.ndarray]] = field(default_factory=dict)
+    agreement: dict[str, _Sums] = field(default_factory=dict)
+    truth_error: dict[tuple[str, str], _Sums] = field(default_factory=dict)
+    decimated: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    every: int = 1
+    truth_every: int = 1
+    estimator: Optional[WinchEstimator] = None
+    messages_written: int = 0
+
+    def keep(self, name: str, values: np.ndarray) -> None:
+        self.decimated.setdefault(name, []).append(values)
+
+    def series(self, name: str) -> np.ndarray:
+        """Return a decimated series over the whole bag."""
+        return np.concatenate(self.decimated[name]) if name in self.decimated else None
+
+
+def fill_gaps(angles: np.ndarray) -> np.ndarray:
+    """Linearly interpolate NaN samples per joint (for the FIR references)."""
+    filled = angles.copy()
+    rows = np.arange(angles.shape[0])
+    for j in range(angles.shape[1]):
+        missing = ~np.isfinite(filled[:, j])
+        if missing.any() and not missing.all():
+            filled[missing, j] = np.interp(rows[missing], rows[~missing], filled[~missing, j])
+    return filled
+
+
+def _slow_messages(layout_rows: np.ndarray, accepted: np.ndarray, stamps: np.ndarray,
+                   names: tuple[str, ...], estimate: Estimate) -> tuple[list, list]:
+    """Serialise JointState and JointTrajectory for rows where some joints are absent."""
+    types = TYPESTORE.types
+    states, estimates = [], []
+    for k in layout_rows:
+        used = np.flatnonzero(accepted[k])
+        joint_names = [names[j] for j in used]
+        stamp = types['builtin_interfaces/msg/Time'](
+            sec=int(stamps[k] // 1_000_000_000), nanosec=int(stamps[k] % 1_000_000_000))
+        header = types['std_msgs/msg/Header'](stamp=stamp, frame_id='')
+        position = estimate.position[k, used]
+        velocity = estimate.velocity[k, used]
+        states.append(bytes(TYPESTORE.serialize_cdr(types['sensor_msgs/msg/JointState'](
+            header=header, name=joint_names, position=position, velocity=velocity,
+            effort=np.zeros(0)), 'sensor_msgs/msg/JointState')))
+        point = types['trajectory_msgs/msg/JointTrajectoryPoint'](
+            positions=position, velocities=velocity,
+            accelerations=estimate.acceleration[k, used], effort=np.zeros(0),
+            time_from_start=types['builtin_interfaces/msg/Duration'](sec=0, nanosec=0))
+        estimates.append(bytes(TYPESTORE.serialize_cdr(
+            types['trajectory_msgs/msg/JointTrajectory'](
+                header=header, joint_names=joint_names, points=[point]),
+            'trajectory_msgs/msg/JointTrajectory')))
+    return states, estimates
+
+
+def _truth_rows(states: JointStates, truth: Optional[GroundTruth]) -> np.ndarray:
+    """Row index in ``states`` of each ground-truth stamp (-1: no such row)."""
+    if truth is None:
+        return np.zeros(0, dtype=np.int64)
+    order = np.argsort(states.stamps_ns, kind='stable')
+    sorted_stamps = states.stamps_ns[order]
+    position = np.clip(np.searchsorted(sorted_stamps, truth.stamps_ns), 0,
+                       max(sorted_stamps.size - 1, 0))
+    found = sorted_stamps[position] == truth.stamps_ns
+    return np.where(found, order[position], -1)
+
+
+def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorConfig,
+           options: ReplayOptions, writer=None, csv: Optional[TextIO] = None,
+           progress: Optional[Callable[[int], None]] = None) -> ReplayData:
+    """Run the three methods over the recording, block by block.
+
+    Args:
+        states: The input recording.
+        truth: Ground truth, if the bag has it.
+        config: Estimator configuration (as the node's parameters).
+        options: Window and Diop settings.
+        writer: Open rosbag2 writer for the estimates bag, or None.
+        csv: Open text file for ``estimates.csv``, or None.
+        progress: Called with the number of rows done, per block.
+    """
+    names = config.joint_names
+    n_rows, n_joints = states.motor_angles.shape
+    stamps = states.stamps_ns
+    steps = np.diff(stamps) * 1e-9
+    positive = steps[steps > 0]
+    diop_step = float(np.median(positive)) if positive.size else config.sample_period
+    estimator = WinchEstimator(config)
+    data = ReplayData(names, stamps, int(stamps[0]) if n_rows else 0, diop_step,
+                      estimator=estimator, every=max(1, -(-n_rows // DECIMATED_ROWS)))
+    for key in QUANTITIES:
+        data.agreement[key] = _Sums.zeros(n_joints)
+        for method in METHODS:
+            data.truth_error[(key, method)] = _Sums.zeros(n_joints)
+    truth_rows = _truth_rows(states, truth)
+    data.truth_every = max(1, -(-truth_rows.size // DECIMATED_ROWS))
+    seconds = (stamps - data.start_ns) * 1e-9
+    in_window = (seconds >= options.window[0]) & (seconds <= options.window[1])
+    # Backward difference on row stamps (Matlab diff); non-advancing stamps give NaN.
+    row_steps = np.r_[diop_step, np.where(steps > 0, steps, np.nan)]
+
+    connections = _connections(writer) if writer is not None else None
+    full_state = joint_state_layout(names, (n_joints, n_joints, 0))
+    full_trajectory = joint_trajectory_layout(names)
+    halo = options.diop_window
+    for start in range(0, n_rows, BLOCK_ROWS):
+        stop = min(n_rows, start + BLOCK_ROWS)
+        rows = slice(start, stop)
+        result = estimator.process(stamps[rows], states.motor_angles[rows])
+        sihd = result.estimate
+        low, high = max(0, start - halo), min(n_rows, stop + halo)
+        filled = fill_gaps(states.motor_angles[low:high] / config.gear_ratio)
+        local = slice(start - low, stop - low)
+        reference = diop(filled, diop_step, options.diop_window, options.diop_degree,
+                         options.diop_at)
+        dio = Estimate(*(getattr(reference, n)[local] for n in
+                         ('position', 'velocity', 'acceleration')))
+        bd_low = max(0, start - 2)
+        bd_all = backward_difference(filled[bd_low - low:local.stop], row_steps[bd_low:stop])
+        bd = Estimate(*(getattr(bd_all, n)[start - bd_low:] for n in
+                        ('position', 'velocity', 'acceleration')))
+        methods = {'sihd2': sihd, 'diop': dio, 'backward_difference': bd}
+
+        window_rows = in_window[rows]
+        for method, estimate in methods.items():
+            for key in QUANTITIES:
+                data.window_values.setdefault((key, method), []).append(
+                    getattr(estimate, key)[window_rows])
+        for key in QUANTITIES:
+            data.agreement[key].add(getattr(sihd, key) - getattr(dio, key))
+        if truth is not None:
+            chosen = np.flatnonzero((truth_rows >= start) & (truth_rows < stop))
+            local_rows = truth_rows[chosen] - start
+            shown = chosen % data.truth_every == 0
+            data.keep('truth.seconds', seconds[truth_rows[chosen[shown]]])
+            for key in QUANTITIES:
+                exact = getattr(truth, key)[chosen]
+                for method, estimate in methods.items():
+                    error = getattr(estimate, key)[local_rows] - exact
+                    data.truth_error[(key, method)].add(error)
+                    data.keep(f'error.{method}.{key}', error[shown])
+        kept = np.arange(start, stop)
+        kept = kept[kept % data.every == 0] - start
+        data.keep('seconds', seconds[rows][kept])
+        data.keep('angle', filled[local][kept])
+        for method, estimate in methods.items():
+            for key in ('position',) + QUANTITIES:
+                data.keep(f'{method}.{key}', getattr(estimate, key)[kept])
+        if writer is not None:
+            data.messages_written += _write_block(
+                writer, connections, stamps[rows], states.log_times_ns[rows], result.accepted,
+                names, sihd, dio, bd, full_state, full_trajectory)
+        if csv is not None:
+            _write_csv(csv, stamps[rows], sihd, dio, bd, names, header=start == 0)
+        if progress is not None:
+            progress(stop - start)
+    return data
+
+
+def _connections(writer) -> dict[str, object]:
+    kinds = {NODE_STATES: 'sensor_msgs/msg/JointState',
+             NODE_ESTIMATES: 'trajectory_msgs/msg/JointTrajectory',
+             DIOP_ESTIMATES: 'trajectory_msgs/msg/JointTrajectory',
+             BD_ESTIMATES: 'trajectory_msgs/msg/JointTrajectory'}
+    return {topic: writer.add_connection(topic, kind, typestore=TYPESTORE)
+            for topic, kind in kinds.items()}
+
+
+def _write_block(writer, connections, stamps, log_times, accepted, names, sihd, dio, bd,
+                 full_state, full_trajectory) -> int:
+    """Write one block of the four output topics, in log-time order."""
+    every_joint = accepted.all(axis=1)
+    some_joint = accepted.any(axis=1) & ~every_joint
+    full = np.flatnonzero(every_joint)
+    partial = np.flatnonzero(some_joint)
+    streams = [
+        (connections[NODE_STATES], log_times[full], full_state.encode(
+            stamps[full], sihd.position[full], sihd.velocity[full])),
+        (connections[NODE_ESTIMATES], log_times[full], full_trajectory.encode(
+            stamps[full], sihd.position[full], sihd.velocity[full], sihd.acceleration[full])),
+    ]
+    if partial.size:
+        partial_states, partial_estimates = _slow_messages(partial, accepted, stamps, names,
+                                                           sihd)
+        streams += [(connections[NODE_STATES], log_times[partial], partial_states),
+                    (connections[NODE_ESTIMATES], log_times[partial], partial_estimates)]
+    for topic, estimate in ((DIOP_ESTIMATES, dio), (BD_ESTIMATES, bd)):
+        finite = np.flatnonzero(np.isfinite(estimate.acceleration).all(axis=1))
+        streams.append((connections[topic], log_times[finite], full_trajectory.encode(
+            stamps[finite], estimate.position[finite], estimate.velocity[finite],
+            estimate.acceleration[finite])))
+    return write_interleaved(writer, streams)
+
+
+def _write_csv(csv: TextIO, stamps, sihd, dio, bd, names, header: bool) -> None:
+    columns = [('sihd2', sihd, ('position', 'velocity', 'acceleration')),
+               ('diop', dio, QUANTITIES), ('backward_difference', bd, QUANTITIES)]
+    if header:
+        titles = ['stamp_ns'] + [f'{name}.{method}.{key}' for method, _, keys in columns
+                                 for key in keys for name in names]
+        csv.write(','.join(titles) + '\n')
+    table = np.hstack([getattr(estimate, key) for _, estimate, keys in columns
+                       for key in keys])
+    np.savetxt(csv, np.column_stack([stamps.astype(float), table]), delimiter=',',
+               fmt=['%d'] + ['%.17g'] * table.shape[1])

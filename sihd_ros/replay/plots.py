@@ -1,0 +1,130 @@
+"""Figures of the replay (PNG): the paper's Fig. 4–7 and the ground-truth errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402 - the backend must be chosen first
+
+from sihd_ros.replay.pipeline import ReplayData, ReplayOptions  # noqa: E402
+
+COLOURS = {'sihd2': 'tab:blue', 'diop': 'tab:orange', 'backward_difference': 'tab:gray'}
+LABELS = {'sihd2': 'SIHD-2', 'diop': 'Diop et al.', 'backward_difference': 'backward diff.'}
+
+
+def _mark_window(axis, options: ReplayOptions) -> None:
+    for edge in options.window:
+        axis.axvline(edge, color='k', linestyle='--', linewidth=0.8)
+
+
+def winches(data: ReplayData, out: Path) -> list[Path]:
+    """Fig. 4/5: angle, velocity and acceleration of every winch, four per figure."""
+    t = data.series('seconds')
+    paths = []
+    names = data.joint_names
+    for figure_index, first in enumerate(range(0, len(names), 4)):
+        group = list(range(first, min(first + 4, len(names))))
+        figure, axes = plt.subplots(len(group), 3, figsize=(13, 2.4 * len(group)),
+                                    sharex=True, squeeze=False)
+        for row, j in enumerate(group):
+            quantities = (('position', 'rad'), ('velocity', 'rad/s'),
+                          ('acceleration', 'rad/s²'))
+            for col, (key, unit) in enumerate(quantities):
+                axis = axes[row, col]
+                axis.plot(t, data.series(f'sihd2.{key}')[:, j], linewidth=0.8)
+                axis.set_ylabel(f'{names[j]}\n{unit}' if col == 0 else unit)
+                axis.grid(alpha=0.3)
+                if row == 0:
+                    axis.set_title({'position': 'angle q', 'velocity': 'SIHD-2 velocity',
+                                    'acceleration': 'SIHD-2 acceleration'}[key])
+        for axis in axes[-1]:
+            axis.set_xlabel('time (s)')
+        figure.tight_layout()
+        path = out / f'fig{4 + figure_index}_winches_{group[0] + 1}-{group[-1] + 1}.png'
+        figure.savefig(path, dpi=90)
+        plt.close(figure)
+        paths.append(path)
+    return paths
+
+
+def one_winch(data: ReplayData, options: ReplayOptions, out: Path, j: int = 0) -> Path:
+    """Fig. 6: one winch, SIHD-2 against Diop et al., the σ window marked."""
+    t = data.series('seconds')
+    figure, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    axes[0].plot(t, data.series('angle')[:, j], color='k', linewidth=0.8, label='q (measured)')
+    axes[0].plot(t, data.series('sihd2.position')[:, j], color=COLOURS['sihd2'],
+                 linewidth=0.8, label='SIHD-2 z1')
+    for axis, key, unit in ((axes[1], 'velocity', 'rad/s'),
+                            (axes[2], 'acceleration', 'rad/s²')):
+        for method in ('diop', 'sihd2'):
+            axis.plot(t, data.series(f'{method}.{key}')[:, j], color=COLOURS[method],
+                      linewidth=0.8, label=LABELS[method])
+        axis.set_ylabel(f'{key} ({unit})')
+    axes[0].set_ylabel('angle (rad)')
+    axes[-1].set_xlabel('time (s)')
+    for axis in axes:
+        _mark_window(axis, options)
+        axis.grid(alpha=0.3)
+        axis.legend(loc='upper right', fontsize=8)
+    axes[0].set_title(f'{data.joint_names[j]}: SIHD-2 and Diop et al. '
+                      f'(σ window {options.window[0]:g}–{options.window[1]:g} s dashed)')
+    figure.tight_layout()
+    path = out / f'fig6_{data.joint_names[j]}.png'
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+    return path
+
+
+def backward_vs_sihd(data: ReplayData, out: Path, j: int = 0) -> Path:
+    """Fig. 7: backward difference against SIHD-2 velocity."""
+    t = data.series('seconds')
+    figure, axis = plt.subplots(figsize=(10, 4))
+    for method in ('backward_difference', 'sihd2'):
+        axis.plot(t, data.series(f'{method}.velocity')[:, j], color=COLOURS[method],
+                  linewidth=0.6, label=LABELS[method])
+    axis.set_xlabel('time (s)')
+    axis.set_ylabel('velocity (rad/s)')
+    axis.set_title(f'{data.joint_names[j]}: backward difference vs SIHD-2')
+    axis.grid(alpha=0.3)
+    axis.legend(loc='upper right')
+    figure.tight_layout()
+    path = out / f'fig7_{data.joint_names[j]}_backward_difference.png'
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+    return path
+
+
+def truth_errors(data: ReplayData, out: Path, j: int = 0) -> Path:
+    """Estimation error of each method against the simulator's ground truth."""
+    t = data.series('truth.seconds')
+    figure, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for axis, key, unit in ((axes[0], 'velocity', 'rad/s'),
+                            (axes[1], 'acceleration', 'rad/s²')):
+        for method in ('diop', 'sihd2'):
+            axis.plot(t, data.series(f'error.{method}.{key}')[:, j], color=COLOURS[method],
+                      linewidth=0.7, label=LABELS[method])
+        axis.set_ylabel(f'{key} error ({unit})')
+        axis.grid(alpha=0.3)
+        axis.legend(loc='upper right', fontsize=8)
+    axes[-1].set_xlabel('time (s)')
+    axes[0].set_title(f'{data.joint_names[j]}: estimate − ground truth '
+                      '(backward difference left out: its noise hides the others)')
+    figure.tight_layout()
+    path = out / f'errors_{data.joint_names[j]}.png'
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+    return path
+
+
+def all_figures(data: ReplayData, options: ReplayOptions, out: Path,
+                has_truth: bool) -> list[Path]:
+    """Write every figure into ``out``; returns their paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = winches(data, out)
+    paths += [one_winch(data, options, out), backward_vs_sihd(data, out)]
+    if has_truth:
+        paths.append(truth_errors(data, out))
+    return paths

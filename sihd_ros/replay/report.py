@@ -1,0 +1,174 @@
+"""``report.json`` and ``report.md``: the paper's Table 1 and the comparisons."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Optional
+
+import numpy as np
+
+from sihd_ros.bags.reader import JointStates
+from sihd_ros.estimation import timing
+from sihd_ros.replay.pipeline import METHODS, QUANTITIES, ReplayData, ReplayOptions
+from sihd_ros.settings import EstimatorConfig
+
+LABELS = {'backward_difference': 'BD', 'sihd2': 'SIHD-2', 'diop': 'Diop'}
+UNITS = {'velocity': 'rad/s', 'acceleration': 'rad/s²'}
+
+
+def _number(value: float) -> Optional[float]:
+    """JSON-safe float (NaN and inf become null)."""
+    return float(value) if value is not None and math.isfinite(value) else None
+
+
+def estimate_lag(estimate: np.ndarray, reference: np.ndarray, step: float,
+                 max_lag: float = 1.0) -> Optional[float]:
+    """Delay (s) of ``estimate`` behind ``reference``, by cross-correlation.
+
+    Both are sampled every ``step`` s; NaN samples are left out. The peak is
+    refined by a parabola through its neighbours. Positive: ``estimate`` lags.
+    """
+    both = np.isfinite(estimate) & np.isfinite(reference)
+    if both.sum() < 16:
+        return None
+    a = estimate[both] - estimate[both].mean()
+    b = reference[both] - reference[both].mean()
+    if not (a.any() and b.any()):
+        return None
+    size = 1 << int(np.ceil(np.log2(2 * a.size)))
+    correlation = np.fft.irfft(np.fft.rfft(a, size) * np.conj(np.fft.rfft(b, size)), size)
+    limit = max(1, min(a.size - 1, int(round(max_lag / step))))
+    lags = np.r_[np.arange(0, limit + 1), np.arange(-limit, 0)]
+    values = np.r_[correlation[:limit + 1], correlation[-limit:]]
+    peak = int(np.argmax(values))
+    shift = float(lags[peak])
+    left, right = values[peak - 1], values[(peak + 1) % values.size]
+    curvature = left - 2 * values[peak] + right
+    if abs(lags[peak]) < limit and curvature < 0:
+        shift += 0.5 * (left - right) / curvature
+    return shift * step
+
+
+def input_summary(states: JointStates, data: ReplayData) -> dict[str, Any]:
+    """Sample count, duration, rate, jitter, gaps and rejections of the input."""
+    stamps = states.stamps_ns
+    steps = np.diff(stamps) * 1e-9
+    positive = steps[steps > 0]
+    median = float(np.median(positive)) if positive.size else None
+    estimator = data.estimator
+    status = estimator.status_count.sum(axis=0)
+    rejected = dict(sorted(states.rejected.items()))
+    rejected.update({k: v for k, v in estimator.rejected.items() if v})
+    return {
+        'messages': states.messages,
+        'samples': int(stamps.size),
+        'joint_samples': int(np.isfinite(states.motor_angles).sum()),
+        'duration_s': _number((stamps.max() - stamps.min()) * 1e-9) if stamps.size else 0.0,
+        'rate_hz': _number(1.0 / median) if median else None,
+        'step_median_s': median,
+        'stamp_jitter_s': _number(float(np.std(positive - median))) if median else None,
+        'gaps': int((steps > 1.5 * median).sum()) if median else 0,
+        'longest_gap_s': _number(float(steps.max())) if steps.size else None,
+        'resets': estimator.resets(),
+        'samples_by_status': {name: int(status[code])
+                              for code, name in enumerate(timing.STATUS_NAMES)},
+        'rejected': {k: int(v) for k, v in rejected.items()},
+        'unknown_joint_names': int(states.unknown_names),
+    }
+
+
+def build_report(states: JointStates, data: ReplayData, config: EstimatorConfig,
+                 options: ReplayOptions, bag: str, has_truth: bool) -> dict[str, Any]:
+    """Build the whole ``report.json`` document."""
+    joints: dict[str, Any] = {}
+    seconds = data.series('seconds')
+    lag_step = data.diop_step * data.every
+    for j, name in enumerate(config.joint_names):
+        entry: dict[str, Any] = {'sigma': {}, 'sihd2_vs_diop': {}}
+        for key in QUANTITIES:
+            entry['sigma'][key] = {}
+            for method in METHODS:
+                values = np.concatenate(data.window_values[(key, method)])[:, j]
+                values = values[np.isfinite(values)]
+                entry['sigma'][key][method] = _number(np.std(values)) if values.size > 1 \
+                    else None
+            sums = data.agreement[key]
+            entry['sihd2_vs_diop'][key] = {
+                'rmse': _number(sums.rmse()[j]),
+                'max_abs_difference': _number(sums.largest[j]) if sums.count[j] else None,
+                'lag_s': _number(estimate_lag(data.series(f'sihd2.{key}')[:, j],
+                                              data.series(f'diop.{key}')[:, j], lag_step)),
+            }
+        if has_truth:
+            entry['ground_truth_rmse'] = {
+                key: {method: _number(data.truth_error[(key, method)].rmse()[j])
+                      for method in METHODS} for key in QUANTITIES}
+        joints[name] = entry
+    return {
+        'bag': bag,
+        'window_s': list(options.window),
+        'window_samples': int(np.concatenate(
+            data.window_values[('velocity', 'sihd2')]).shape[0]),
+        'lag_resolution_s': lag_step,
+        'duration_covered_s': _number(seconds[-1] - seconds[0]) if seconds.size else None,
+        'parameters': {
+            **config.params.to_paper(), 'joint_names': list(config.joint_names),
+            'gear_ratio': config.gear_ratio, 'sample_period': config.sample_period,
+            'max_gap': config.max_gap, 'diop_window': options.diop_window,
+            'diop_degree': options.diop_degree, 'diop_at': options.diop_at,
+            'diop_step_s': data.diop_step,
+        },
+        'input': input_summary(states, data),
+        'joints': joints,
+    }
+
+
+def _cell(value: Optional[float]) -> str:
+    return '–' if value is None else f'{value:.4g}'
+
+
+def table_1(report: dict[str, Any]) -> list[str]:
+    """Markdown rows of Table 1: σ of velocity and acceleration per joint and method."""
+    window = report['window_s']
+    lines = [f'Standard deviation in {window[0]:g}–{window[1]:g} s '
+             f'({report["window_samples"]} samples)', '',
+             '| joint | σ BD (rad/s) | σ SIHD-2 (rad/s) | σ Diop (rad/s) '
+             '| σ BD (rad/s²) | σ SIHD-2 (rad/s²) | σ Diop (rad/s²) |',
+             '|---|---|---|---|---|---|---|']
+    for name, entry in report['joints'].items():
+        cells = [_cell(entry['sigma'][key][m]) for key in QUANTITIES for m in METHODS]
+        lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+    return lines
+
+
+def markdown(report: dict[str, Any]) -> str:
+    """``report.md``: the same content as readable tables, Table 1 first."""
+    lines = [f'# sihd_replay report: {report["bag"]}', '', '## Table 1', '']
+    lines += table_1(report)
+    lines += ['', '## SIHD-2 vs Diop et al.', '',
+              '| joint | quantity | RMSE | max abs difference | lag (s) |',
+              '|---|---|---|---|---|']
+    for name, entry in report['joints'].items():
+        for key in QUANTITIES:
+            a = entry['sihd2_vs_diop'][key]
+            lines.append(f'| {name} | {key} ({UNITS[key]}) | {_cell(a["rmse"])} | '
+                         f'{_cell(a["max_abs_difference"])} | {_cell(a["lag_s"])} |')
+    if any('ground_truth_rmse' in e for e in report['joints'].values()):
+        lines += ['', '## RMSE against ground truth', '',
+                  '| joint | quantity | BD | SIHD-2 | Diop |', '|---|---|---|---|---|']
+        for name, entry in report['joints'].items():
+            for key in QUANTITIES:
+                r = entry['ground_truth_rmse'][key]
+                lines.append(f'| {name} | {key} ({UNITS[key]}) | '
+                             + ' | '.join(_cell(r[m]) for m in METHODS) + ' |')
+    info = report['input']
+    lines += ['', '## Input', '', '| item | value |', '|---|---|']
+    for key in ('messages', 'samples', 'joint_samples', 'duration_s', 'rate_hz',
+                'stamp_jitter_s', 'gaps', 'longest_gap_s', 'resets', 'unknown_joint_names'):
+        value = info[key]
+        lines.append(f'| {key} | {_cell(value) if isinstance(value, float) else value} |')
+    for reason, count in info['rejected'].items():
+        lines.append(f'| rejected: {reason} | {count} |')
+    lines += ['', '## Parameters', '', '| name | value |', '|---|---|']
+    lines += [f'| {k} | {v} |' for k, v in report['parameters'].items()]
+    return '\n'.join(lines) + '\n'

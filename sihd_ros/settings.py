@@ -1,0 +1,184 @@
+"""The estimator's settings: one table for the node's parameters and the YAML file.
+
+The node declares a ROS parameter (with descriptor and range) for every entry
+of :data:`SETTINGS`; the replay tool reads the same entries from the same YAML
+file. Nothing here imports ROS.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from pathlib import Path
+from typing import Any, Mapping, Optional, Sequence
+
+from sihd_ros.estimation import CascadeParams
+from sihd_ros.estimation.params import check_range, PAPER_RANGES
+import yaml
+
+NODE_NAME = 'sihd_node'
+#: θb value meaning "the same as the stage's θ" (θa).
+SAME_THETA = -1.0
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One setting: its default, meaning and allowed values.
+
+    Attributes:
+        name: Parameter name.
+        default: Default value (its type is the parameter's type).
+        description: What it does, for ``ros2 param describe``.
+        low, high: Numeric range, or None.
+        low_open, high_open: Whether the bound itself is excluded.
+        choices: Allowed strings, or None.
+        special: A value accepted outside the range, with its own meaning.
+        estimator: Part of the estimator (changes take effect live).
+    """
+
+    name: str
+    default: Any
+    description: str
+    low: Optional[float] = None
+    high: Optional[float] = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: Optional[tuple[str, ...]] = None
+    special: Optional[float] = None
+    estimator: bool = True
+
+    def check(self, value: Any) -> Any:
+        """Return ``value`` converted to the setting's type, or raise ValueError."""
+        kind = type(self.default)
+        if kind is list:
+            if (not isinstance(value, (list, tuple)) or not value
+                    or not all(isinstance(v, str) and v for v in value)):
+                raise ValueError(f'{self.name} = {value!r} must be a non-empty list of '
+                                 'non-empty strings')
+            if len(set(value)) != len(value):
+                raise ValueError(f'{self.name} = {value!r} has duplicate names')
+            return list(value)
+        if kind is str:
+            if value not in (self.choices or (value,)) or not isinstance(value, str):
+                raise ValueError(f'{self.name} = {value!r} must be one of {self.choices}')
+            return value
+        if kind is int and (isinstance(value, bool) or not isinstance(value, int)):
+            raise ValueError(f'{self.name} = {value!r} must be an integer')
+        if self.special is not None and value == self.special:
+            return kind(self.special)
+        number = check_range(self.name, value,
+                             -math.inf if self.low is None else self.low,
+                             math.inf if self.high is None else self.high,
+                             self.low_open, self.high_open)
+        return kind(number)
+
+
+def _paper_setting(name: str, description: str) -> Setting:
+    low, high, low_open, high_open = PAPER_RANGES[name]
+    default = CascadeParams.paper().to_paper()[name]
+    if name.endswith('b'):
+        return Setting(name, SAME_THETA, f'{description} (-1: same as {name[:-1]})',
+                       low, high, low_open, high_open, special=SAME_THETA)
+    return Setting(name, default, description, low, high, low_open, high_open)
+
+
+SETTINGS: tuple[Setting, ...] = (
+    Setting('joint_names', [f'winch_{i}' for i in range(1, 9)],
+            'Joints to estimate, in output order; others are ignored', estimator=False),
+    Setting('gear_ratio', 8.0, 'Motor turns per output-shaft turn: JointState '
+            'positions are divided by it', 0.0, math.inf, low_open=True, estimator=False),
+    Setting('sample_period', 0.001, 'Step h (s) used when a message has a zero stamp',
+            0.0, 1.0, low_open=True),
+    Setting('max_gap', 0.05, 'A longer gap (s) between two stamps of a joint resets '
+            'its estimator', 0.0, 3600.0, low_open=True),
+    _paper_setting('alpha', 'Homogeneity exponent of both stages (eq. 27)'),
+    _paper_setting('mu', 'Scaling gain of both stages'),
+    _paper_setting('lambda_1', 'Stage 1 (velocity) gain of the z1 correction'),
+    _paper_setting('lambda_2', 'Stage 1 (velocity) gain of the z2 correction'),
+    _paper_setting('theta_1', 'Stage 1 noise parameter of both projectors'),
+    _paper_setting('theta_1b', 'Advanced: stage 1 noise parameter of projector N2'),
+    _paper_setting('lambda_3', 'Stage 2 (acceleration) gain of the z1 correction'),
+    _paper_setting('lambda_4', 'Stage 2 (acceleration) gain of the z2 correction'),
+    _paper_setting('theta_2', 'Stage 2 noise parameter of both projectors'),
+    _paper_setting('theta_2b', 'Advanced: stage 2 noise parameter of projector N2'),
+    Setting('qos_reliability', 'best_effort', 'Input QoS reliability: best_effort '
+            'receives from reliable and best-effort publishers', choices=(
+                'best_effort', 'reliable'), estimator=False),
+    Setting('qos_depth', 100, 'Input queue depth', 1, 100000, estimator=False),
+    Setting('diagnostics_period', 1.0, 'Period (s) of the /diagnostics status',
+            0.01, 3600.0, estimator=False),
+    Setting('stall_timeout', 0.1, 'Input silent for longer (s) makes diagnostics WARN',
+            0.0, 3600.0, low_open=True, estimator=False),
+)
+BY_NAME = {s.name: s for s in SETTINGS}
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """What the estimator needs, as read from parameters or the YAML file."""
+
+    joint_names: tuple[str, ...]
+    gear_ratio: float
+    sample_period: float
+    max_gap: float
+    params: CascadeParams
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> EstimatorConfig:
+        """Build from checked setting values (defaults fill the rest)."""
+        merged = {s.name: s.default for s in SETTINGS}
+        merged.update(values)
+        paper = {name: merged[name] for name in PAPER_RANGES}
+        for stage in ('1', '2'):
+            if paper[f'theta_{stage}b'] == SAME_THETA:
+                del paper[f'theta_{stage}b']
+        return cls(tuple(merged['joint_names']), float(merged['gear_ratio']),
+                   float(merged['sample_period']), float(merged['max_gap']),
+                   CascadeParams.paper(**paper))
+
+
+def check_values(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Check each known value; returns them converted. Raises ValueError."""
+    return {name: BY_NAME[name].check(value) for name, value in values.items()
+            if name in BY_NAME}
+
+
+def load_parameters(path: Path, node_name: str = NODE_NAME
+                    ) -> tuple[dict[str, Any], list[str]]:
+    """Read the node's ``ros__parameters`` from a ROS 2 parameter YAML file.
+
+    The section of ``node_name`` (or ``/node_name``) is used, else ``/**``;
+    both merge when present, the node's own winning.
+
+    Returns:
+        The checked values, and the names in the file this package does not know.
+
+    Raises:
+        ValueError: Unreadable YAML or a bad value; the message names the file.
+    """
+    try:
+        document = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as error:
+        raise ValueError(f'{path}: cannot read parameters: {error}') from None
+    if not isinstance(document, dict):
+        raise ValueError(f'{path}: not a ROS 2 parameter file (no node sections)')
+    values: dict[str, Any] = {}
+    for key in ('/**', node_name, '/' + node_name):
+        section = document.get(key)
+        if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+            values.update(section['ros__parameters'])
+    if not values:
+        raise ValueError(f'{path}: no ros__parameters for {node_name} or /**')
+    try:
+        checked = check_values(values)
+    except ValueError as error:
+        raise ValueError(f'{path}: {error}') from None
+    return checked, sorted(set(values) - set(BY_NAME))
+
+
+def load_config(path: Optional[Path], overrides: Sequence[tuple[str, Any]] = ()
+                ) -> tuple[EstimatorConfig, list[str]]:
+    """Estimator config from a YAML file (or the defaults when ``path`` is None)."""
+    values, unknown = load_parameters(path) if path is not None else ({}, [])
+    values.update(check_values(dict(overrides)))
+    return EstimatorConfig.from_values(values), unknown

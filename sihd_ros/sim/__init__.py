@@ -1,0 +1,1 @@
+"""CRAFT recording simulator with exact ground truth (``sihd_sim``)."""
