@@ -149,7 +149,8 @@ class _JointStateDecoder:
         self._learn(message)
 
 
-def _open(path: Path) -> AnyReader:
+def open_bag(path: Path) -> AnyReader:
+    """Open a bag of any kind rosbags reads (Jazzy type store); BagError names the file."""
     if not Path(path).exists():
         raise BagError(f'{path}: no such bag')
     try:
@@ -160,7 +161,8 @@ def _open(path: Path) -> AnyReader:
     return reader
 
 
-def _connections(reader: AnyReader, path: Path, topic: str, msgtype: str) -> list:
+def topic_connections(reader: AnyReader, path: Path, topic: str, msgtype: str) -> list:
+    """Connections of ``topic``, checked to be of ``msgtype``; BagError otherwise."""
     connections = [c for c in reader.connections if c.topic == topic]
     if not connections:
         topics = ', '.join(sorted({c.topic for c in reader.connections})) or 'none'
@@ -206,12 +208,12 @@ def read_bag(path: Path, topic: str, joint_names: Sequence[str],
         BagError: Missing, unreadable or corrupt bag, missing topic, wrong type,
             or no configured joint in any message.
     """
-    reader = _open(path)
+    reader = open_bag(path)
     try:
-        connections = _connections(reader, path, topic, JOINT_STATE)
+        connections = topic_connections(reader, path, topic, JOINT_STATE)
         truth_connections = []
         if truth_topic and any(c.topic == truth_topic for c in reader.connections):
-            truth_connections = _connections(reader, path, truth_topic, JOINT_TRAJECTORY)
+            truth_connections = topic_connections(reader, path, truth_topic, JOINT_TRAJECTORY)
         decoder = _JointStateDecoder(joint_names, reader.deserialize, fixed_layouts=reader.is2)
         parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         truth_raws: list[bytes] = []

@@ -1,0 +1,105 @@
+"""``make demo``: replay the bundled bag, then run the live path and compare.
+
+1. ``sihd_replay bags/craft_sim``: Table 1, report and figures.
+2. The bag's JointState published over ROS (loopback) into a running
+   ``sihd_node``; its estimates recorded and compared with the offline replay.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+BAG = ROOT / 'bags' / 'craft_sim'
+PARAMS = ROOT / 'config' / 'craft.yaml'
+LIVE_SECONDS = 20.0
+
+
+def offline() -> None:
+    """Replay the bundled bag with the shipped parameters."""
+    from sihd_ros.replay import cli
+    print(f'== 1. sihd_replay {BAG.relative_to(ROOT)} ==', flush=True)
+    if cli.main([str(BAG), '--params', str(PARAMS), '--force']):
+        sys.exit(1)
+
+
+def live() -> None:
+    """Bag → sihd_play → sihd_node → recorder, then compare with the offline estimate."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from sihd_ros.bags.reader import read_bag
+    from sihd_ros.estimator import WinchEstimator
+    from sihd_ros.live import EstimateRecorder, spin_until
+    from sihd_ros.settings import load_config
+
+    print(f'\n== 2. live: sihd_play → sihd_node → recorder, first {LIVE_SECONDS:g} s of '
+          'the bag at 1 kHz (loopback) ==', flush=True)
+    bin_dir = Path(sys.executable).parent
+    node = subprocess.Popen([str(bin_dir / 'sihd_node'), '--ros-args', '--params-file',
+                             str(PARAMS), '-p', 'qos_reliability:=reliable',
+                             '-p', 'qos_depth:=1000'])
+    rclpy.init()
+    recorder = EstimateRecorder()
+    executor = SingleThreadedExecutor()
+    executor.add_node(recorder)
+    player = None
+    try:
+        if not spin_until(executor, lambda: recorder.count_publishers(
+                '/sihd_node/joint_estimates') > 0, 30.0):
+            sys.exit('demo: sihd_node did not come up within 30 s')
+        player = subprocess.Popen([str(bin_dir / 'sihd_play'), str(BAG), '--duration',
+                                   str(LIVE_SECONDS), '--wait-subscribers', '1'])
+        spin_until(executor, lambda: player.poll() is not None, LIVE_SECONDS + 60)
+        count = len(recorder.messages)
+        spin_until(executor, lambda: _quiet(recorder, count), 5.0)
+    finally:
+        for process in (player, node):
+            if process is not None and process.poll() is None:
+                process.send_signal(signal.SIGINT)
+                process.wait(timeout=10)
+        recorder.destroy_node()
+        rclpy.try_shutdown()
+
+    config, _ = load_config(PARAMS)
+    states, _ = read_bag(BAG, '/joint_states', config.joint_names)
+    offline_estimate = WinchEstimator(config).process(states.stamps_ns,
+                                                      states.motor_angles).estimate
+    row_of = {int(s): k for k, s in enumerate(states.stamps_ns)}
+    expected = int((states.stamps_ns <= states.stamps_ns[0] + LIVE_SECONDS * 1e9).sum())
+    largest = np.zeros(3)
+    for stamp, _, names, values in recorder.messages:
+        k = row_of[stamp]
+        columns = [config.joint_names.index(n) for n in names]
+        want = np.array([offline_estimate.position[k, columns],
+                         offline_estimate.velocity[k, columns],
+                         offline_estimate.acceleration[k, columns]])
+        largest = np.maximum(largest, np.abs(values - want).max(axis=1))
+    print(f'sihd_node published {len(recorder.messages)} of {expected} samples; '
+          f'largest |live − offline|: angle {largest[0]:.3g} rad, velocity {largest[1]:.3g} '
+          f'rad/s, acceleration {largest[2]:.3g} rad/s²')
+    if len(recorder.messages) < 0.999 * expected or largest.max() > 1e-12:
+        sys.exit('demo: the live estimates do not match the offline replay')
+    print('live node == offline replay')
+
+
+def _quiet(recorder, count: int) -> bool:
+    """Whether no message arrived since the last check (updates the count)."""
+    return len(recorder.messages) == count
+
+
+def main() -> None:
+    """Run both parts of the demo."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    offline()
+    live()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,255 @@
+"""``sihd_node``: live SIHD-2 velocity and acceleration of the winches.
+
+Subscribes ``joint_states`` (motor-shaft angles), publishes ``~/joint_states``
+(output-shaft angle and velocity), ``~/joint_estimates`` (angle, velocity and
+acceleration) and ``/diagnostics``. All estimator math is in
+:class:`~sihd_ros.estimator.WinchEstimator`; this node is ROS glue.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from typing import Any, Optional, Sequence
+
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from sihd_ros.estimation import timing
+from sihd_ros.estimator import map_joints, WinchEstimator
+from sihd_ros.settings import EstimatorConfig, NODE_NAME, Setting, SETTINGS
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+#: Callback times kept for the diagnostics percentiles.
+TIMING_WINDOW = 2000
+#: Share of rejected input over a diagnostics period that makes it an ERROR.
+REJECTED_ERROR_SHARE = 0.5
+
+
+def descriptor(setting: Setting) -> ParameterDescriptor:
+    """ROS parameter descriptor of a setting: description, type and range."""
+    kind = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+            float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
+            list: ParameterType.PARAMETER_STRING_ARRAY}[type(setting.default)]
+    text = setting.description
+    if setting.choices:
+        text += f' (one of: {", ".join(setting.choices)})'
+    result = ParameterDescriptor(name=setting.name, type=kind, description=text,
+                                 read_only=setting.name.startswith('qos_'))
+    if setting.low is not None and kind == ParameterType.PARAMETER_DOUBLE:
+        # ROS ranges are closed: open ends are refused by the settings check.
+        low = setting.low if setting.special is None else min(setting.low, setting.special)
+        result.floating_point_range = [FloatingPointRange(
+            from_value=float(low), to_value=float(setting.high), step=0.0)]
+        if setting.low_open or setting.high_open:
+            result.additional_constraints = 'range {}{}, {}{}'.format(
+                '(' if setting.low_open else '[', setting.low, setting.high,
+                ')' if setting.high_open else ']')
+    elif setting.low is not None and kind == ParameterType.PARAMETER_INTEGER:
+        result.integer_range = [IntegerRange(from_value=int(setting.low),
+                                             to_value=int(setting.high), step=1)]
+    return result
+
+
+class SihdNode(Node):
+    """Estimates the configured joints from ``sensor_msgs/JointState``."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        for setting in SETTINGS:
+            self.declare_parameter(setting.name, setting.default, descriptor(setting))
+        self.values = {s.name: s.check(self.get_parameter(s.name).value) for s in SETTINGS}
+        self.estimator = WinchEstimator(EstimatorConfig.from_values(self.values))
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        reliability = (ReliabilityPolicy.RELIABLE if self.values['qos_reliability'] ==
+                       'reliable' else ReliabilityPolicy.BEST_EFFORT)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.values['qos_depth'],
+                         reliability=reliability)
+        self.states_publisher = self.create_publisher(JointState, '~/joint_states', 10)
+        self.estimates_publisher = self.create_publisher(
+            JointTrajectory, '~/joint_estimates', 10)
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                                           10)
+        self.subscription = self.create_subscription(
+            JointState, 'joint_states', self._on_joint_state, qos)
+        self.diagnostics_timer = self.create_timer(self.values['diagnostics_period'],
+                                                   self._publish_diagnostics)
+        self.callback_times = np.zeros(TIMING_WINDOW)
+        self.callbacks = 0
+        self.received = 0
+        self.accepted_messages = 0
+        self.last_input: Optional[float] = None
+        self._period_start = (time.monotonic(), 0, 0, self.estimator.cascade.inside_count.copy(),
+                              self.estimator.status_count.copy())
+        self.get_logger().info(
+            f'estimating {len(self.estimator.joint_names)} joints from '
+            f'{self.subscription.topic_name} ({self.values["qos_reliability"]}), gear ratio '
+            f'{self.estimator.config.gear_ratio:g}')
+
+    # Parameters -------------------------------------------------------------
+
+    def _check_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
+        """Refuse a change, with the reason, unless the whole new set is valid."""
+        try:
+            values = dict(self.values)
+            for parameter in parameters:
+                setting = next((s for s in SETTINGS if s.name == parameter.name), None)
+                if setting is None:
+                    raise ValueError(f'{parameter.name} is not a parameter of {NODE_NAME}')
+                values[parameter.name] = setting.check(parameter.value)
+            EstimatorConfig.from_values(values)
+        except ValueError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters: Sequence[Parameter]) -> None:
+        """Apply an accepted change from the next sample."""
+        for parameter in parameters:
+            setting = next(s for s in SETTINGS if s.name == parameter.name)
+            self.values[parameter.name] = setting.check(parameter.value)
+        if any(p.name == 'diagnostics_period' for p in parameters):
+            self.diagnostics_timer.timer_period_ns = int(
+                self.values['diagnostics_period'] * 1e9)
+            self.diagnostics_timer.reset()
+        if self.estimator.reconfigure(EstimatorConfig.from_values(self.values)):
+            self._period_start = (time.monotonic(), self.received, self.accepted_messages,
+                                  self.estimator.cascade.inside_count.copy(),
+                                  self.estimator.status_count.copy())
+            self.get_logger().info(
+                f're-initialised for joints {list(self.estimator.joint_names)}, gear ratio '
+                f'{self.estimator.config.gear_ratio:g}')
+
+    # Input ------------------------------------------------------------------
+
+    def _on_joint_state(self, message: JointState) -> None:
+        start = time.thread_time_ns()
+        self.received += 1
+        self.last_input = time.monotonic()
+        row = map_joints(self.estimator.index, message.name, message.position)
+        self.estimator.count(row)
+        if row.rejected is not None:
+            self.get_logger().warn(f'rejected a JointState: {row.rejected}',
+                                   throttle_duration_sec=5.0)
+        else:
+            if row.non_finite:
+                self.get_logger().warn('skipped non-finite positions',
+                                       throttle_duration_sec=5.0)
+            stamp = message.header.stamp
+            result = self.estimator.process(
+                np.array([stamp.sec * 1_000_000_000 + stamp.nanosec], dtype=np.int64),
+                row.motor_angles[None])
+            self._report_timing(result.status[0])
+            used = np.flatnonzero(result.accepted[0])
+            if used.size:
+                self.accepted_messages += 1
+                self._publish(message.header, used, result.estimate)
+        self.callback_times[self.callbacks % TIMING_WINDOW] = time.thread_time_ns() - start
+        self.callbacks += 1
+
+    def _report_timing(self, status: np.ndarray) -> None:
+        if (status == timing.BACKWARDS_RESET).any():
+            self.get_logger().warn('stamps went backwards (replayed or restarted source?): '
+                                   'reset the joints concerned', throttle_duration_sec=5.0)
+        if (status == timing.GAP_RESET).any():
+            self.get_logger().warn(f'gap longer than max_gap = {self.values["max_gap"]} s: '
+                                   'reset the joints concerned', throttle_duration_sec=5.0)
+        if (status == timing.NOT_ADVANCING).any():
+            self.get_logger().warn('stamp did not advance: sample rejected',
+                                   throttle_duration_sec=5.0)
+
+    def _publish(self, header, used: np.ndarray, estimate) -> None:
+        names = [self.estimator.joint_names[j] for j in used]
+        position = estimate.position[0, used].tolist()
+        velocity = estimate.velocity[0, used].tolist()
+        states = JointState(header=header, name=names, position=position, velocity=velocity)
+        self.states_publisher.publish(states)
+        point = JointTrajectoryPoint(positions=position, velocities=velocity,
+                                     accelerations=estimate.acceleration[0, used].tolist(),
+                                     time_from_start=Duration())
+        self.estimates_publisher.publish(JointTrajectory(header=header, joint_names=names,
+                                                         points=[point]))
+
+    # Diagnostics ------------------------------------------------------------
+
+    def _publish_diagnostics(self) -> None:
+        now = time.monotonic()
+        began, received, accepted, inside_before, status_before = self._period_start
+        elapsed = max(now - began, 1e-9)
+        inside = self.estimator.cascade.inside_count - inside_before
+        stepped = (self.estimator.status_count - status_before)[:, timing.ACCEPTED]
+        period_received = self.received - received
+        period_rejected = period_received - (self.accepted_messages - accepted)
+        self._period_start = (now, self.received, self.accepted_messages,
+                              self.estimator.cascade.inside_count.copy(),
+                              self.estimator.status_count.copy())
+        silence = None if self.last_input is None else now - self.last_input
+        level, text = DiagnosticStatus.OK, 'estimating'
+        if silence is None:
+            level, text = DiagnosticStatus.WARN, 'waiting for joint_states'
+        elif silence > self.values['stall_timeout']:
+            level, text = DiagnosticStatus.WARN, f'input stalled for {silence:.2f} s'
+        if period_received and period_rejected / period_received > REJECTED_ERROR_SHARE:
+            level = DiagnosticStatus.ERROR
+            text = f'{period_rejected} of {period_received} messages rejected'
+        times = self.callback_times[:min(self.callbacks, TIMING_WINDOW)] / 1e3
+        values = {
+            'input_rate_hz': period_received / elapsed,
+            'messages_received': self.received,
+            'messages_accepted': self.accepted_messages,
+            'messages_rejected': self.received - self.accepted_messages,
+            'resets': self.estimator.resets(),
+            'time_since_last_input_s': math.nan if silence is None else silence,
+            'callback_cpu_median_us': float(np.median(times)) if times.size else math.nan,
+            'callback_cpu_p99_us': float(np.percentile(times, 99)) if times.size else math.nan,
+        }
+        values.update({f'rejected.{reason}': count
+                       for reason, count in sorted(self.estimator.rejected.items())})
+        with np.errstate(invalid='ignore', divide='ignore'):
+            share = inside / stepped[:, None]
+        for j, name in enumerate(self.estimator.joint_names):
+            for stage in (0, 1):
+                values[f'{name}.inside_first_domain.stage_{stage + 1}'] = float(share[j, stage])
+        status = DiagnosticStatus(
+            level=level, name=f'{self.get_name()}: SIHD-2 estimator',
+            hardware_id='craft_winches', message=text,
+            values=[KeyValue(key=k, value=f'{v:.6g}' if isinstance(v, float) else str(v))
+                    for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_publisher.publish(array)
+
+
+def main(args: Optional[Sequence[str]] = None) -> int:
+    """Run the node until SIGINT/SIGTERM; returns the exit code."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = SihdNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ParameterException) as error:
+        print(f'sihd_node: error: {error}', file=sys.stderr)
+        code = 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
