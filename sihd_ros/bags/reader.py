@@ -162,7 +162,7 @@ def open_bag(path: Path) -> AnyReader:
 
 
 def topic_connections(reader: AnyReader, path: Path, topic: str, msgtype: str) -> list:
-    """Connections of ``topic``, checked to be of ``msgtype``; BagError otherwise."""
+    """Return the connections of ``topic``, checked to be ``msgtype``; else BagError."""
     connections = [c for c in reader.connections if c.topic == topic]
     if not connections:
         topics = ', '.join(sorted({c.topic for c in reader.connections})) or 'none'
