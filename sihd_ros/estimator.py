@@ -104,6 +104,7 @@ class WinchEstimator:
         #: Per-joint counts of each timing status (J, len(STATUS_NAMES)).
         self.status_count = np.zeros((len(config.joint_names), len(timing.STATUS_NAMES)),
                                      dtype=np.int64)
+        self._joint_range = np.arange(len(config.joint_names))
         #: Rejected messages and skipped samples, by reason.
         self.rejected: Counter[str] = Counter()
 
@@ -168,6 +169,30 @@ class WinchEstimator:
         if not_advancing:
             self.rejected[NOT_ADVANCING] += not_advancing
         return Result(estimate, accepted, status)
+
+    def process_one(self, stamp_ns: int, motor_angles: np.ndarray) -> Result:
+        """Estimate one message (the node's path): as :meth:`process` with T = 1."""
+        present = np.isfinite(motor_angles)
+        steps, reset, status = self.clock.classify_one(stamp_ns, present)
+        accepted = present & (status != timing.NOT_ADVANCING)
+        estimate = self.cascade.step(np.where(accepted, motor_angles / self._config.gear_ratio,
+                                              np.nan), steps, reset)
+        self.status_count[self._joint_range, status] += 1
+        if not accepted.all() and (status == timing.NOT_ADVANCING).any():
+            self.rejected[NOT_ADVANCING] += int((status == timing.NOT_ADVANCING).sum())
+        return Result(Estimate(estimate.position[None], estimate.velocity[None],
+                               estimate.acceleration[None]), accepted[None], status[None])
+
+    @staticmethod
+    def warm_up(config: EstimatorConfig) -> None:
+        """Compile (or load from numba's cache) the kernels of the one-message path.
+
+        The node calls this before it subscribes, so that the first samples do
+        not wait for the JIT while the input queue overflows.
+        """
+        scratch = WinchEstimator(config)
+        for k in range(3):
+            scratch.process_one(1 + k, np.zeros(len(config.joint_names)))
 
     def resets(self) -> int:
         """Count the resets so far (gaps and stamps going backwards), all joints."""

@@ -18,8 +18,8 @@ class EstimateRecorder(Node):
     """Records ``JointTrajectory`` estimates with their arrival time."""
 
     def __init__(self, topic: str = '/sihd_node/joint_estimates',
-                 name: str = 'sihd_recorder') -> None:
-        super().__init__(name)
+                 name: str = 'sihd_recorder', **kwargs) -> None:
+        super().__init__(name, **kwargs)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                          reliability=ReliabilityPolicy.RELIABLE)
         self.messages: list[tuple[int, float, list[str], np.ndarray]] = []

@@ -8,6 +8,7 @@ acceleration) and ``/diagnostics``. All estimator math is in
 
 from __future__ import annotations
 
+from array import array
 import math
 import sys
 import time
@@ -34,6 +35,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 TIMING_WINDOW = 2000
 #: Share of rejected input over a diagnostics period that makes it an ERROR.
 REJECTED_ERROR_SHARE = 0.5
+#: Output queue depth: 0.1 s at 1 kHz, so a briefly busy subscriber loses nothing.
+OUTPUT_DEPTH = 100
 
 
 def descriptor(setting: Setting) -> ParameterDescriptor:
@@ -70,6 +73,7 @@ class SihdNode(Node):
             self.declare_parameter(setting.name, setting.default, descriptor(setting))
         self.values = {s.name: s.check(self.get_parameter(s.name).value) for s in SETTINGS}
         self.estimator = WinchEstimator(EstimatorConfig.from_values(self.values))
+        WinchEstimator.warm_up(self.estimator.config)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -77,15 +81,19 @@ class SihdNode(Node):
                        'reliable' else ReliabilityPolicy.BEST_EFFORT)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.values['qos_depth'],
                          reliability=reliability)
-        self.states_publisher = self.create_publisher(JointState, '~/joint_states', 10)
+        self.states_publisher = self.create_publisher(JointState, '~/joint_states', OUTPUT_DEPTH)
         self.estimates_publisher = self.create_publisher(
-            JointTrajectory, '~/joint_estimates', 10)
+            JointTrajectory, '~/joint_estimates', OUTPUT_DEPTH)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                            10)
         self.subscription = self.create_subscription(
             JointState, 'joint_states', self._on_joint_state, qos)
         self.diagnostics_timer = self.create_timer(self.values['diagnostics_period'],
                                                    self._publish_diagnostics)
+        self._states = JointState()
+        self._point = JointTrajectoryPoint(time_from_start=Duration())
+        self._estimates = JointTrajectory(points=[self._point])
+        self._published_joints = b''
         self.callback_times = np.zeros(TIMING_WINDOW)
         self.callbacks = 0
         self.received = 0
@@ -147,9 +155,8 @@ class SihdNode(Node):
                 self.get_logger().warn('skipped non-finite positions',
                                        throttle_duration_sec=5.0)
             stamp = message.header.stamp
-            result = self.estimator.process(
-                np.array([stamp.sec * 1_000_000_000 + stamp.nanosec], dtype=np.int64),
-                row.motor_angles[None])
+            result = self.estimator.process_one(stamp.sec * 1_000_000_000 + stamp.nanosec,
+                                                row.motor_angles)
             self._report_timing(result.status[0])
             used = np.flatnonzero(result.accepted[0])
             if used.size:
@@ -170,16 +177,25 @@ class SihdNode(Node):
                                    throttle_duration_sec=5.0)
 
     def _publish(self, header, used: np.ndarray, estimate) -> None:
-        names = [self.estimator.joint_names[j] for j in used]
-        position = estimate.position[0, used].tolist()
-        velocity = estimate.velocity[0, used].tolist()
-        states = JointState(header=header, name=names, position=position, velocity=velocity)
-        self.states_publisher.publish(states)
-        point = JointTrajectoryPoint(positions=position, velocities=velocity,
-                                     accelerations=estimate.acceleration[0, used].tolist(),
-                                     time_from_start=Duration())
-        self.estimates_publisher.publish(JointTrajectory(header=header, joint_names=names,
-                                                         points=[point]))
+        # Messages are reused and filled with array('d'), which rclpy takes
+        # without per-element checks: this is the hot path of the 1 kHz callback.
+        key = used.tobytes()
+        if key != self._published_joints:
+            names = [self.estimator.joint_names[j] for j in used]
+            self._states.name = names
+            self._estimates.joint_names = names
+            self._published_joints = key
+        position = array('d', estimate.position[0, used].tobytes())
+        velocity = array('d', estimate.velocity[0, used].tobytes())
+        self._states.header = header
+        self._states.position = position
+        self._states.velocity = velocity
+        self.states_publisher.publish(self._states)
+        self._estimates.header = header
+        self._point.positions = position
+        self._point.velocities = velocity
+        self._point.accelerations = array('d', estimate.acceleration[0, used].tobytes())
+        self.estimates_publisher.publish(self._estimates)
 
     # Diagnostics ------------------------------------------------------------
 

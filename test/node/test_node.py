@@ -1,0 +1,198 @@
+"""sihd_node in-process: output equals the offline cascade, parameters, bad input."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from rcl_interfaces.msg import Parameter as ParameterMsg, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from sihd_ros.estimation import cascade, CascadeParams
+from sihd_ros.live import EstimateRecorder, spin_until
+from sihd_ros.node import SihdNode
+from sihd_ros.settings import SETTINGS
+
+pytestmark = pytest.mark.ros
+NAMES = [f'winch_{i}' for i in range(1, 9)]
+H_NS = 1_000_000
+START_NS = 1_800_000_000 * 1_000_000_000
+
+
+@pytest.fixture()
+def graph():
+    """A private rclpy context with the node, a publisher and a recorder."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = SihdNode(context=context, parameter_overrides=[
+        rclpy.parameter.Parameter('qos_reliability', value='reliable'),
+        rclpy.parameter.Parameter('qos_depth', value=1000)])
+    source = Node('test_source', context=context)
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                     reliability=ReliabilityPolicy.RELIABLE)
+    publisher = source.create_publisher(JointState, '/joint_states', qos)
+    recorder = EstimateRecorder(name='test_recorder', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    for n in (node, source, recorder):
+        executor.add_node(n)
+    assert spin_until(executor, lambda: publisher.get_subscription_count() > 0
+                      and recorder.subscription.get_publisher_count() > 0, 20.0), \
+        'node did not match the test publisher and recorder'
+    yield node, publisher, recorder, executor
+    executor.shutdown()
+    for n in (node, source, recorder):
+        n.destroy_node()
+    rclpy.shutdown(context=context)
+
+
+def joint_state(stamp_ns: int, names, positions) -> JointState:
+    message = JointState(name=list(names), position=[float(p) for p in positions])
+    message.header.stamp.sec = stamp_ns // 1_000_000_000
+    message.header.stamp.nanosec = stamp_ns % 1_000_000_000
+    return message
+
+
+def test_output_equals_offline_cascade_with_bad_input_mixed_in(graph) -> None:
+    node, publisher, recorder, executor = graph
+    rng = np.random.default_rng(0)
+    n = 400
+    t = np.arange(n) * 1e-3
+    motor = 8 * (100 + np.sin(3 * t)[:, None] * np.arange(1, 9) + 1e-4 * rng.standard_normal(
+        (n, 8)))
+    stamps = START_NS + np.arange(n) * H_NS
+    nan_sample = (150, 2)
+    expected_count = 0
+    for k in range(n):
+        positions = motor[k].copy()
+        if k == nan_sample[0]:
+            positions[nan_sample[1]] = np.nan
+        order = rng.permutation(8) if k % 3 == 0 else np.arange(8)
+        publisher.publish(joint_state(int(stamps[k]), [NAMES[i] for i in order],
+                                      positions[order]))
+        expected_count += 1
+        if k % 50 == 10:  # malformed messages, each rejected whole
+            publisher.publish(joint_state(int(stamps[k]) + 1, NAMES, motor[k, :3]))
+            publisher.publish(joint_state(int(stamps[k]) + 2, ['other_joint'], [1.0]))
+            publisher.publish(joint_state(int(stamps[k]) + 3, [], []))
+        assert spin_until(executor, lambda: len(recorder.messages) >= expected_count, 10.0)
+    # Independent expectation: per-joint steps, the NaN sample skipped.
+    y = motor / 8.0
+    y[nan_sample] = np.nan
+    h = np.full((n, 8), 1e-3)
+    h[nan_sample[0] + 1, nan_sample[1]] = 2e-3
+    want = cascade(y, h, CascadeParams.paper())
+    got = np.full((3, n, 8), np.nan)
+    for stamp, _, names, values in recorder.messages:
+        k = (stamp - START_NS) // H_NS
+        columns = [NAMES.index(name) for name in names]
+        got[:, k, columns] = values
+    for i, name in enumerate(('position', 'velocity', 'acceleration')):
+        reference = getattr(want, name)
+        np.testing.assert_allclose(got[i], reference, rtol=0,
+                                   atol=1e-12 * np.nanmax(np.abs(reference)))
+    assert len(recorder.messages) == n
+    assert node.estimator.rejected['position_shorter_than_name'] == 8
+    assert node.estimator.rejected['no_configured_joint'] == 8
+    assert node.estimator.rejected['empty'] == 8
+    assert node.estimator.rejected['non_finite_position'] == 1
+
+
+def test_missing_joints_and_stamps_going_backwards(graph) -> None:
+    node, publisher, recorder, executor = graph
+    publisher.publish(joint_state(START_NS, NAMES[:4], [1.0] * 4))
+    publisher.publish(joint_state(START_NS, NAMES[4:], [2.0] * 4))  # split across messages
+    assert spin_until(executor, lambda: len(recorder.messages) == 2, 10.0)
+    assert recorder.messages[0][2] == NAMES[:4] and recorder.messages[1][2] == NAMES[4:]
+    publisher.publish(joint_state(START_NS, NAMES, [3.0] * 8))  # same stamp: rejected
+    publisher.publish(joint_state(START_NS - 5 * H_NS, NAMES, [4.0] * 8))  # backwards: reset
+    assert spin_until(executor, lambda: len(recorder.messages) == 3, 10.0)
+    np.testing.assert_array_equal(recorder.messages[-1][3][0], 0.5)  # re-initialised at 4/8
+    assert node.estimator.rejected['stamp_not_advancing'] == 8
+    assert node.estimator.resets() == 8
+
+
+def set_parameter(executor, node: Node, client, name: str, value):
+    kinds = {float: (ParameterType.PARAMETER_DOUBLE, 'double_value'),
+             str: (ParameterType.PARAMETER_STRING, 'string_value'),
+             int: (ParameterType.PARAMETER_INTEGER, 'integer_value'),
+             list: (ParameterType.PARAMETER_STRING_ARRAY, 'string_array_value')}
+    kind, field = kinds[type(value)]
+    request = SetParameters.Request(parameters=[ParameterMsg(
+        name=name, value=ParameterValue(type=kind, **{field: value}))])
+    future = client.call_async(request)
+    assert spin_until(executor, future.done, 10.0)
+    return future.result().results[0]
+
+
+def test_parameters_through_the_real_services(graph) -> None:
+    node, publisher, recorder, executor = graph
+    client = recorder.create_client(SetParameters, '/sihd_node/set_parameters')
+    assert spin_until(executor, client.service_is_ready, 10.0)
+    for name, value, reason in [('alpha', 1.0, 'alpha = 1.0 is outside'),
+                                ('theta_1', 1.0, 'theta_1 = 1.0 is outside'),
+                                ('lambda_2', -5.0, 'out of range'),
+                                ('theta_2b', -0.5, 'theta_2b = -0.5'),
+                                ('mu', 'fast', 'type'),
+                                ('joint_names', ['a', 'a'], 'duplicate')]:
+        result = set_parameter(executor, node, client, name, value)
+        assert not result.successful, name
+        assert reason in result.reason, result.reason
+    assert node.estimator.config.params == CascadeParams.paper()
+    assert set_parameter(executor, node, client, 'theta_1', 0.5).successful
+    assert node.estimator.config.params.velocity.theta_a == 0.5
+    assert node.estimator.cascade.params.velocity.theta_b == 0.5
+    assert set_parameter(executor, node, client, 'joint_names', ['a', 'b']).successful
+    assert node.estimator.joint_names == ('a', 'b')
+    assert node.estimator.cascade.n_joints == 2
+
+
+def test_every_setting_is_declared_with_a_description(graph) -> None:
+    node = graph[0]
+    for setting in SETTINGS:
+        descriptor = node.describe_parameter(setting.name)
+        assert descriptor.description
+        if isinstance(setting.default, float) and setting.low is not None:
+            assert descriptor.floating_point_range
+
+
+def test_diagnostics_report_counts_and_levels(graph) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    node, publisher, recorder, executor = graph
+    received = []
+    recorder.create_subscription(DiagnosticArray, '/diagnostics', received.append, 10)
+    assert spin_until(executor, lambda: received, 5.0)
+    assert received[-1].status[0].level == DiagnosticStatus.WARN  # no input yet
+    for k in range(5):
+        publisher.publish(joint_state(START_NS + k * H_NS, NAMES, [1.0] * 8))
+    for k in range(20):
+        publisher.publish(joint_state(START_NS + k, [], []))
+    count = len(received)
+    assert spin_until(executor, lambda: len(received) > count, 5.0)
+    status = received[-1].status[0]
+    values = {kv.key: kv.value for kv in status.values}
+    assert status.level == DiagnosticStatus.ERROR
+    assert values['messages_accepted'] == '5'
+    assert values['rejected.empty'] == '20'
+    assert float(values['winch_1.inside_first_domain.stage_1']) == 1.0
+    assert 'callback_cpu_median_us' in values
+
+
+def test_node_thread_safety_smoke(graph) -> None:
+    """Publishing from another thread while spinning loses nothing."""
+    node, publisher, recorder, executor = graph
+
+    def publish() -> None:
+        for k in range(200):
+            publisher.publish(joint_state(START_NS + k * H_NS, NAMES, [k * 1e-3] * 8))
+            time.sleep(0.0005)
+
+    thread = threading.Thread(target=publish)
+    thread.start()
+    assert spin_until(executor, lambda: len(recorder.messages) == 200, 20.0)
+    thread.join()
