@@ -29,18 +29,18 @@ def make_bag(path: Path, scenario: str = 'paper', seed: int = 1, truth_rate: flo
 
 @pytest.fixture(scope='session')
 def bag_factory():
-    """The :func:`make_bag` function, for tests that need their own bag."""
+    """Provide :func:`make_bag` to tests that need their own bag."""
     return make_bag
 
 
 @pytest.fixture(scope='session')
 def paper_bag(tmp_path_factory) -> Path:
-    """The paper scenario with full-rate ground truth."""
+    """Write the paper scenario with full-rate ground truth."""
     return make_bag(tmp_path_factory.mktemp('bags') / 'paper')
 
 
 @pytest.fixture(scope='session')
 def faulty_bag(tmp_path_factory) -> Path:
-    """A static recording with jitter, drops (gaps), NaN and outliers."""
+    """Write a static recording with jitter, drops (gaps), NaN and outliers."""
     return make_bag(tmp_path_factory.mktemp('bags') / 'faulty', scenario='static', seed=3,
                     jitter_std=5e-5, drop_rate=0.01, nan_rate=0.001, outlier_rate=1e-4)

@@ -27,7 +27,7 @@ START_NS = 1_800_000_000 * 1_000_000_000
 
 @pytest.fixture()
 def graph():
-    """A private rclpy context with the node, a publisher and a recorder."""
+    """Run the node, a publisher and a recorder in a private rclpy context."""
     context = rclpy.Context()
     rclpy.init(context=context)
     node = SihdNode(context=context, parameter_overrides=[
