@@ -34,7 +34,7 @@ def quintic_coefficients(start: Knot, end: Knot, duration: float) -> np.ndarray:
         (20 * (p1 - p0) - (8 * v1 + 12 * v0) * t - (3 * a0 - a1) * t ** 2) / (2 * t ** 3),
         (30 * (p0 - p1) + (14 * v1 + 16 * v0) * t + (3 * a0 - 2 * a1) * t ** 2)
         / (2 * t ** 4),
-        (12 * (p1 - p0) - 6 * (v1 + v0) * t - (a1 - a0) * t ** 2) / (2 * t ** 5),
+        (12 * (p1 - p0) - 6 * (v1 + v0) * t - (a0 - a1) * t ** 2) / (2 * t ** 5),
     ])
 
 
