@@ -67,7 +67,7 @@ class Layout:
         template: The whole serialised message (with the CDR header) with
             zero stamps and values.
         stamp: Offset of ``header.stamp.sec`` in the message bytes.
-        arrays: Offset of each double array, in field order, and its length.
+        arrays: Offset and length of each non-empty double array, in field order.
     """
 
     template: np.ndarray
@@ -132,7 +132,7 @@ def joint_state_layout(names: Sequence[str], lengths: Optional[Sequence[int]] = 
     arrays = tuple((body.doubles(n), n) for n in counts)
     data = CDR_LE + bytes(body.data)
     return Layout(np.frombuffer(data, dtype=np.uint8), stamp + 4,
-                  tuple((o + 4, c) for o, c in arrays))
+                  tuple((o + 4, c) for o, c in arrays if c))
 
 
 def joint_trajectory_layout(names: Sequence[str], frame_id: str = '') -> Layout:

@@ -25,21 +25,32 @@ def estimate_lag(estimate: np.ndarray, reference: np.ndarray, step: float,
                  max_lag: float = 1.0) -> Optional[float]:
     """Delay (s) of ``estimate`` behind ``reference``, by cross-correlation.
 
-    Both are sampled every ``step`` s; NaN samples are left out. The peak is
-    refined by a parabola through its neighbours. Positive: ``estimate`` lags.
+    Both are sampled every ``step`` s; NaN samples are left out. The peak of
+    the cross-correlation normalised over the overlap is refined by a parabola
+    through its neighbours. Positive: ``estimate`` lags.
     """
     both = np.isfinite(estimate) & np.isfinite(reference)
     if both.sum() < 16:
         return None
-    a = estimate[both] - estimate[both].mean()
-    b = reference[both] - reference[both].mean()
+    a, b = estimate[both], reference[both]
     if not (a.any() and b.any()):
         return None
     size = 1 << int(np.ceil(np.log2(2 * a.size)))
     correlation = np.fft.irfft(np.fft.rfft(a, size) * np.conj(np.fft.rfft(b, size)), size)
     limit = max(1, min(a.size - 1, int(round(max_lag / step))))
     lags = np.r_[np.arange(0, limit + 1), np.arange(-limit, 0)]
-    values = np.r_[correlation[:limit + 1], correlation[-limit:]]
+    # Normalise by the energy of the overlapping parts (Pearson over the overlap):
+    # a shifted copy then scores exactly 1 at its shift, whatever the record length.
+    n = a.size
+    head_a, head_b = np.r_[0.0, np.cumsum(a ** 2)], np.r_[0.0, np.cumsum(b ** 2)]
+    energy_a = np.where(lags >= 0, head_a[n] - head_a[np.clip(lags, 0, n)],
+                        head_a[np.clip(n + lags, 0, n)])
+    energy_b = np.where(lags >= 0, head_b[np.clip(n - lags, 0, n)],
+                        head_b[n] - head_b[np.clip(-lags, 0, n)])
+    with np.errstate(invalid='ignore', divide='ignore'):
+        values = np.r_[correlation[:limit + 1], correlation[-limit:]] / np.sqrt(
+            energy_a * energy_b)
+    values = np.nan_to_num(values, nan=-np.inf)
     peak = int(np.argmax(values))
     shift = float(lags[peak])
     left, right = values[peak - 1], values[(peak + 1) % values.size]

@@ -1,0 +1,58 @@
+"""One YAML file for the node and the replay; values checked with reasons."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from sihd_ros.estimation import CascadeParams
+from sihd_ros.settings import BY_NAME, load_config, load_parameters, SETTINGS
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_shipped_yaml_has_every_setting_at_its_default() -> None:
+    values, unknown = load_parameters(ROOT / 'config' / 'craft.yaml')
+    assert unknown == []
+    assert set(values) == {s.name for s in SETTINGS}
+    assert all(values[s.name] == s.default for s in SETTINGS)
+    config, _ = load_config(ROOT / 'config' / 'craft.yaml')
+    assert config.params == CascadeParams.paper() and config.gear_ratio == 8.0
+
+
+def test_wildcard_section_and_node_section_merge(tmp_path) -> None:
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    alpha: 0.8\n    mu: 2.0\n'
+                    'sihd_node:\n  ros__parameters:\n    mu: 3.0\n    theta_2b: 0.5\n'
+                    '    use_sim_time: false\n')
+    config, unknown = load_config(path)
+    assert (config.params.alpha, config.params.mu) == (0.8, 3.0)
+    assert config.params.acceleration.theta_b == 0.5
+    assert config.params.acceleration.theta_a == 0.999
+    assert unknown == ['use_sim_time']
+
+
+@pytest.mark.parametrize('text, message', [
+    ('sihd_node:\n  ros__parameters:\n    gear_ratio: 0\n', 'gear_ratio = 0'),
+    ('sihd_node:\n  ros__parameters:\n    theta_1b: -0.5\n', 'theta_1b = -0.5'),
+    ('sihd_node:\n  ros__parameters:\n    joint_names: []\n', 'joint_names'),
+    ('sihd_node:\n  ros__parameters:\n    qos_depth: 1.5\n', 'qos_depth'),
+    ('other:\n  ros__parameters:\n    alpha: 0.9\n', 'no ros__parameters'),
+    ('sihd_node: [unclosed\n', 'cannot read'),
+])
+def test_bad_files_name_the_file_and_value(tmp_path, text, message) -> None:
+    path = tmp_path / 'bad.yaml'
+    path.write_text(text)
+    with pytest.raises(ValueError, match='bad.yaml') as error:
+        load_config(path)
+    assert message in str(error.value)
+
+
+def test_settings_check_types_and_choices() -> None:
+    assert BY_NAME['qos_reliability'].check('reliable') == 'reliable'
+    with pytest.raises(ValueError, match='one of'):
+        BY_NAME['qos_reliability'].check('sometimes')
+    with pytest.raises(ValueError, match='integer'):
+        BY_NAME['qos_depth'].check(True)
+    assert BY_NAME['theta_1b'].check(-1.0) == -1.0
