@@ -20,6 +20,6 @@ sihd_node:
     theta_2b: -1.0
     # Node only.
     qos_reliability: best_effort   # receives from reliable and best-effort publishers
-    qos_depth: 100
+    qos_depth: 1000                # 1 s at 1 kHz: rides out a stall without loss
     diagnostics_period: 1.0
     stall_timeout: 0.1

@@ -43,8 +43,7 @@ def live() -> None:
           'the bag at 1 kHz (loopback) ==', flush=True)
     bin_dir = Path(sys.executable).parent
     node = subprocess.Popen([str(bin_dir / 'sihd_node'), '--ros-args', '--params-file',
-                             str(PARAMS), '-p', 'qos_reliability:=reliable',
-                             '-p', 'qos_depth:=1000'])
+                             str(PARAMS), '-p', 'qos_reliability:=reliable'])
     rclpy.init()
     recorder = EstimateRecorder()
     executor = SingleThreadedExecutor()

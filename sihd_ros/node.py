@@ -35,8 +35,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 TIMING_WINDOW = 2000
 #: Share of rejected input over a diagnostics period that makes it an ERROR.
 REJECTED_ERROR_SHARE = 0.5
-#: Output queue depth: 0.1 s at 1 kHz, so a briefly busy subscriber loses nothing.
-OUTPUT_DEPTH = 100
+#: Output queue depth: 1 s at 1 kHz, so a briefly stalled subscriber loses nothing.
+OUTPUT_DEPTH = 1000
 
 
 def descriptor(setting: Setting) -> ParameterDescriptor:

@@ -104,7 +104,8 @@ SETTINGS: tuple[Setting, ...] = (
     Setting('qos_reliability', 'best_effort', 'Input QoS reliability: best_effort '
             'receives from reliable and best-effort publishers', choices=(
                 'best_effort', 'reliable'), estimator=False),
-    Setting('qos_depth', 100, 'Input queue depth', 1, 100000, estimator=False),
+    Setting('qos_depth', 1000, 'Input queue depth (1 s at 1 kHz: rides out stalls)', 1,
+            100000, estimator=False),
     Setting('diagnostics_period', 1.0, 'Period (s) of the /diagnostics status',
             0.01, 3600.0, estimator=False),
     Setting('stall_timeout', 0.1, 'Input silent for longer (s) makes diagnostics WARN',

@@ -63,7 +63,9 @@ def run_live(command: list[str], bag: Path, recorder, env=None, seconds=None,
             spin_until(executor, lambda: False, 0.5)
     finally:
         code, err = stop(node_process, signal.SIGTERM)
-    return sent, len(recorder_node.messages), code, err
+    stamps = sorted(m[0] for m in recorder_node.messages)
+    holes = [(i, b - a) for i, (a, b) in enumerate(zip(stamps, stamps[1:])) if b - a > 1.5e6]
+    return sent, len(recorder_node.messages), code, err + f'\nholes (index, ns): {holes[:10]}'
 
 
 def test_separate_processes_at_1khz_deliver_999_per_mille(recorder, bag_factory, tmp_path):
@@ -72,7 +74,7 @@ def test_separate_processes_at_1khz_deliver_999_per_mille(recorder, bag_factory,
         [str(BIN / 'sihd_node'), '--ros-args', '--params-file', str(ROOT / 'config/craft.yaml')],
         bag, recorder, seconds=12.0)
     assert sent >= 12_000
-    assert received >= 0.999 * sent, f'{received} of {sent}'
+    assert received >= 0.999 * sent, f'{received} of {sent}; {err}'
     assert code == 0 and 'Traceback' not in err, err
 
 
