@@ -139,13 +139,6 @@ class WinchEstimator:
         self.clock.max_gap = config.max_gap
         return False
 
-    def count(self, row: Row) -> None:
-        """Count a mapped message's rejection or skipped samples."""
-        if row.rejected is not None:
-            self.rejected[row.rejected] += 1
-        if row.non_finite:
-            self.rejected[NON_FINITE] += row.non_finite
-
     def process(self, stamps_ns: np.ndarray, motor_angles: np.ndarray) -> Result:
         """Estimate a block of messages.
 

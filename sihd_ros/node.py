@@ -8,13 +8,13 @@ acceleration) and ``/diagnostics``. All estimator math is in
 
 from __future__ import annotations
 
-from array import array
+from collections import Counter
+from functools import lru_cache
 import math
 import sys
 import time
 from typing import Any, Optional, Sequence
 
-from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -25,11 +25,14 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from sihd_ros.estimation import timing
-from sihd_ros.estimator import map_joints, WinchEstimator
+from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout
+from sihd_ros.bags.joint_states import JointStateDecoder
+from sihd_ros.estimator import WinchEstimator
 from sihd_ros.settings import EstimatorConfig, NODE_NAME, Setting, SETTINGS
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
 #: Callback times kept for the diagnostics percentiles.
 TIMING_WINDOW = 2000
@@ -74,6 +77,7 @@ class SihdNode(Node):
         self.values = {s.name: s.check(self.get_parameter(s.name).value) for s in SETTINGS}
         self.estimator = WinchEstimator(EstimatorConfig.from_values(self.values))
         WinchEstimator.warm_up(self.estimator.config)
+        self.decoder = self._decoder()
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -86,14 +90,12 @@ class SihdNode(Node):
             JointTrajectory, '~/joint_estimates', OUTPUT_DEPTH)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                            10)
+        # Raw CDR in and out: the fixed layouts are read and written with numpy,
+        # which costs a fraction of rclpy's message conversion at 1 kHz.
         self.subscription = self.create_subscription(
-            JointState, 'joint_states', self._on_joint_state, qos)
+            JointState, 'joint_states', self._on_joint_state, qos, raw=True)
         self.diagnostics_timer = self.create_timer(self.values['diagnostics_period'],
                                                    self._publish_diagnostics)
-        self._states = JointState()
-        self._point = JointTrajectoryPoint(time_from_start=Duration())
-        self._estimates = JointTrajectory(points=[self._point])
-        self._published_joints = b''
         self.callback_times = np.zeros(TIMING_WINDOW)
         self.callbacks = 0
         self.received = 0
@@ -132,6 +134,7 @@ class SihdNode(Node):
                 self.values['diagnostics_period'] * 1e9)
             self.diagnostics_timer.reset()
         if self.estimator.reconfigure(EstimatorConfig.from_values(self.values)):
+            self.decoder = self._decoder()
             self._period_start = (time.monotonic(), self.received, self.accepted_messages,
                                   self.estimator.cascade.inside_count.copy(),
                                   self.estimator.status_count.copy())
@@ -141,27 +144,30 @@ class SihdNode(Node):
 
     # Input ------------------------------------------------------------------
 
-    def _on_joint_state(self, message: JointState) -> None:
+    def _decoder(self) -> JointStateDecoder:
+        return JointStateDecoder(self.estimator.joint_names,
+                                 lambda raw, _: deserialize_message(raw, JointState))
+
+    def rejected(self) -> Counter:
+        """Rejected messages and skipped samples so far, by reason."""
+        return self.decoder.rejected + self.estimator.rejected
+
+    def _on_joint_state(self, raw: bytes) -> None:
         start = time.thread_time_ns()
         self.received += 1
         self.last_input = time.monotonic()
-        row = map_joints(self.estimator.index, message.name, message.position)
-        self.estimator.count(row)
-        if row.rejected is not None:
-            self.get_logger().warn(f'rejected a JointState: {row.rejected}',
-                                   throttle_duration_sec=5.0)
+        decoded = self.decoder.decode_one(raw)
+        if decoded is None:
+            self.get_logger().warn(f'rejected a JointState ({dict(self.decoder.rejected)} so '
+                                   'far)', throttle_duration_sec=5.0)
         else:
-            if row.non_finite:
-                self.get_logger().warn('skipped non-finite positions',
-                                       throttle_duration_sec=5.0)
-            stamp = message.header.stamp
-            result = self.estimator.process_one(stamp.sec * 1_000_000_000 + stamp.nanosec,
-                                                row.motor_angles)
+            stamp, angles, frame_id = decoded
+            result = self.estimator.process_one(stamp, angles)
             self._report_timing(result.status[0])
             used = np.flatnonzero(result.accepted[0])
             if used.size:
                 self.accepted_messages += 1
-                self._publish(message.header, used, result.estimate)
+                self._publish(stamp, frame_id, used, result.estimate)
         self.callback_times[self.callbacks % TIMING_WINDOW] = time.thread_time_ns() - start
         self.callbacks += 1
 
@@ -176,26 +182,14 @@ class SihdNode(Node):
             self.get_logger().warn('stamp did not advance: sample rejected',
                                    throttle_duration_sec=5.0)
 
-    def _publish(self, header, used: np.ndarray, estimate) -> None:
-        # Messages are reused and filled with array('d'), which rclpy takes
-        # without per-element checks: this is the hot path of the 1 kHz callback.
-        key = used.tobytes()
-        if key != self._published_joints:
-            names = [self.estimator.joint_names[j] for j in used]
-            self._states.name = names
-            self._estimates.joint_names = names
-            self._published_joints = key
-        position = array('d', estimate.position[0, used].tobytes())
-        velocity = array('d', estimate.velocity[0, used].tobytes())
-        self._states.header = header
-        self._states.position = position
-        self._states.velocity = velocity
-        self.states_publisher.publish(self._states)
-        self._estimates.header = header
-        self._point.positions = position
-        self._point.velocities = velocity
-        self._point.accelerations = array('d', estimate.acceleration[0, used].tobytes())
-        self.estimates_publisher.publish(self._estimates)
+    def _publish(self, stamp: int, frame_id: str, used: np.ndarray, estimate) -> None:
+        states, estimates = _output_layouts(self.estimator.joint_names, used.tobytes(),
+                                            frame_id)
+        position = estimate.position[0, used]
+        velocity = estimate.velocity[0, used]
+        self.states_publisher.publish(states.encode_one(stamp, position, velocity))
+        self.estimates_publisher.publish(estimates.encode_one(
+            stamp, position, velocity, estimate.acceleration[0, used]))
 
     # Diagnostics ------------------------------------------------------------
 
@@ -231,7 +225,7 @@ class SihdNode(Node):
             'callback_cpu_p99_us': float(np.percentile(times, 99)) if times.size else math.nan,
         }
         values.update({f'rejected.{reason}': count
-                       for reason, count in sorted(self.estimator.rejected.items())})
+                       for reason, count in sorted(self.rejected().items())})
         with np.errstate(invalid='ignore', divide='ignore'):
             share = inside / stepped[:, None]
         for j, name in enumerate(self.estimator.joint_names):
@@ -245,6 +239,14 @@ class SihdNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_publisher.publish(array)
+
+
+@lru_cache(maxsize=64)
+def _output_layouts(joint_names: tuple[str, ...], used: bytes, frame_id: str):
+    """JointState and JointTrajectory layouts of the joints in ``used`` (an index array)."""
+    names = [joint_names[j] for j in np.frombuffer(used, dtype=np.int64)]
+    return (joint_state_layout(names, (len(names), len(names), 0), frame_id),
+            joint_trajectory_layout(names, frame_id))
 
 
 def main(args: Optional[Sequence[str]] = None) -> int:

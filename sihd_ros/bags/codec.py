@@ -10,6 +10,7 @@ rosbags' own serialiser.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import struct
 from typing import Optional, Sequence
 
 import numpy as np
@@ -23,9 +24,13 @@ class _Builder:
     """Appends CDR fields to a template and remembers where the variable parts are."""
 
     data: bytearray = field(default_factory=bytearray)
+    padding: list = field(default_factory=list)
 
     def align(self, size: int) -> None:
-        self.data += b'\x00' * (-len(self.data) % size)
+        # Writers need not zero alignment padding (rclpy leaves it as is).
+        gap = -len(self.data) % size
+        self.padding.extend(range(len(self.data), len(self.data) + gap))
+        self.data += b'\x00' * gap
 
     def u32(self, value: int) -> int:
         self.align(4)
@@ -68,11 +73,13 @@ class Layout:
             zero stamps and values.
         stamp: Offset of ``header.stamp.sec`` in the message bytes.
         arrays: Offset and length of each non-empty double array, in field order.
+        padding: Offsets of alignment padding bytes (any value on input).
     """
 
     template: np.ndarray
     stamp: int
     arrays: tuple[tuple[int, int], ...]
+    padding: tuple[int, ...] = ()
 
     @property
     def size(self) -> int:
@@ -82,6 +89,7 @@ class Layout:
     def constant_mask(self) -> np.ndarray:
         """Boolean mask of the bytes that are the same in every message."""
         mask = np.ones(self.size, dtype=bool)
+        mask[list(self.padding)] = False
         mask[self.stamp:self.stamp + 8] = False
         for offset, count in self.arrays:
             mask[offset:offset + 8 * count] = False
@@ -104,6 +112,15 @@ class Layout:
             block = np.ascontiguousarray(values, dtype='<f8').reshape(stamps.size, count)
             out[:, offset:offset + 8 * count] = block.view(np.uint8)
         return out
+
+    def encode_one(self, stamp_ns: int, *arrays: np.ndarray) -> bytes:
+        """Build one message (the node's per-sample path)."""
+        data = bytearray(self.template.tobytes())
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        struct.pack_into('<iI', data, self.stamp, sec, nanosec)
+        for (offset, count), values in zip(self.arrays, arrays):
+            data[offset:offset + 8 * count] = np.asarray(values, dtype='<f8').tobytes()
+        return bytes(data)
 
     def decode(self, messages: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
         """Read stamps and arrays back from a (T, size) uint8 array of messages."""
@@ -132,7 +149,8 @@ def joint_state_layout(names: Sequence[str], lengths: Optional[Sequence[int]] = 
     arrays = tuple((body.doubles(n), n) for n in counts)
     data = CDR_LE + bytes(body.data)
     return Layout(np.frombuffer(data, dtype=np.uint8), stamp + 4,
-                  tuple((o + 4, c) for o, c in arrays if c))
+                  tuple((o + 4, c) for o, c in arrays if c),
+                  tuple(o + 4 for o in body.padding))
 
 
 def joint_trajectory_layout(names: Sequence[str], frame_id: str = '') -> Layout:
@@ -152,4 +170,4 @@ def joint_trajectory_layout(names: Sequence[str], frame_id: str = '') -> Layout:
     body.u32(0)  # time_from_start.nanosec
     data = CDR_LE + bytes(body.data)
     return Layout(np.frombuffer(data, dtype=np.uint8), stamp + 4,
-                  tuple((o + 4, c) for o, c in arrays))
+                  tuple((o + 4, c) for o, c in arrays), tuple(o + 4 for o in body.padding))

@@ -10,16 +10,13 @@ from typing import Callable, Iterator, Optional, Sequence
 import numpy as np
 from rosbags.highlevel import AnyReader
 
-from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout, Layout
+from sihd_ros.bags.codec import joint_trajectory_layout
+from sihd_ros.bags.joint_states import JOINT_STATE, JointStateDecoder
 from sihd_ros.bags.writer import TYPESTORE
-from sihd_ros.estimator import map_joints, NON_FINITE, UNDECODABLE
 
-JOINT_STATE = 'sensor_msgs/msg/JointState'
 JOINT_TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
 #: Messages decoded per block: bounds the raw bytes held at once.
 BLOCK = 50_000
-#: Distinct fast layouts tried before the rest is decoded one by one.
-MAX_LAYOUTS = 8
 
 
 class BagError(Exception):
@@ -57,96 +54,6 @@ class GroundTruth:
     position: np.ndarray
     velocity: np.ndarray
     acceleration: np.ndarray
-
-
-class _JointStateDecoder:
-    """Decodes blocks of raw JointState messages, fast where the layout is fixed."""
-
-    def __init__(self, joint_names: Sequence[str], deserialize: Callable[[bytes, str], object],
-                 fixed_layouts: bool) -> None:
-        self.index = {name: j for j, name in enumerate(joint_names)}
-        self.deserialize = deserialize
-        self.fixed_layouts = fixed_layouts  # CDR (ROS 2) only
-        self.layouts: list[tuple[Layout, np.ndarray, np.ndarray, np.ndarray]] = []
-        self.rejected: Counter = Counter()
-        self.unknown = 0
-
-    def _learn(self, message) -> None:
-        """Add the fixed layout of a well-formed, fully finite message."""
-        names = list(message.name)
-        n = len(names)
-        lengths = (len(message.position), len(message.velocity), len(message.effort))
-        if (len(self.layouts) >= MAX_LAYOUTS or not self.fixed_layouts or n == 0 or lengths[0] != n
-                or len(set(names)) != n):
-            return
-        layout = joint_state_layout(names, lengths, message.header.frame_id)
-        known = np.array([name in self.index for name in names])
-        columns = np.array([self.index.get(name, -1) for name in names])
-        self.layouts.append((layout, layout.constant_mask(), known, columns))
-
-    def decode(self, raws: list[bytes], log_times: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return (stamps, log_times, motor angles) of the messages kept."""
-        n = len(raws)
-        lengths = np.fromiter(map(len, raws), dtype=np.int64, count=n)
-        stamps = np.zeros(n, dtype=np.int64)
-        angles = np.full((n, len(self.index)), np.nan)
-        keep = np.zeros(n, dtype=bool)
-        done = np.zeros(n, dtype=bool)
-        while not done.all():
-            for layout, mask, known, columns in self.layouts:
-                candidates = np.flatnonzero(~done & (lengths == layout.size))
-                if candidates.size == 0:
-                    continue
-                block = np.frombuffer(b''.join([raws[i] for i in candidates]),
-                                      dtype=np.uint8).reshape(-1, layout.size)
-                match = (block[:, mask] == layout.template[mask]).all(axis=1)
-                rows = candidates[match]
-                if rows.size == 0:
-                    continue
-                block_stamps, arrays = layout.decode(block[match])
-                positions = arrays[0]
-                done[rows] = True
-                self.unknown += int((~known).sum()) * rows.size
-                if not known.any():
-                    self.rejected['no_configured_joint'] += rows.size
-                    continue
-                values = positions[:, known]
-                finite = np.isfinite(values)
-                if not finite.all():
-                    self.rejected[NON_FINITE] += int((~finite).sum())
-                angles[rows[:, None], columns[known][None, :]] = np.where(
-                    finite, values, np.nan)
-                stamps[rows] = block_stamps
-                keep[rows] = True
-            pending = np.flatnonzero(~done)
-            if pending.size == 0:
-                break
-            k = int(pending[0])
-            done[k] = True
-            self._decode_one(raws[k], k, stamps, angles, keep)
-        return stamps[keep], log_times[keep], angles[keep]
-
-    def _decode_one(self, raw: bytes, k: int, stamps: np.ndarray, angles: np.ndarray,
-                    keep: np.ndarray) -> None:
-        """Decode one message the slow way; learn its layout for the next ones."""
-        try:
-            message = self.deserialize(raw, JOINT_STATE)
-        except Exception:  # noqa: B902 - any decoding failure is one bad message
-            self.rejected[UNDECODABLE] += 1
-            return
-        row = map_joints(self.index, list(message.name), message.position)
-        self.unknown += row.unknown
-        if row.rejected is not None:
-            self.rejected[row.rejected] += 1
-            return
-        if row.non_finite:
-            self.rejected[NON_FINITE] += row.non_finite
-        stamp = message.header.stamp
-        stamps[k] = int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-        angles[k] = row.motor_angles
-        keep[k] = True
-        self._learn(message)
 
 
 def open_bag(path: Path) -> AnyReader:
@@ -214,14 +121,14 @@ def read_bag(path: Path, topic: str, joint_names: Sequence[str],
         truth_connections = []
         if truth_topic and any(c.topic == truth_topic for c in reader.connections):
             truth_connections = topic_connections(reader, path, truth_topic, JOINT_TRAJECTORY)
-        decoder = _JointStateDecoder(joint_names, reader.deserialize, fixed_layouts=reader.is2)
+        decoder = JointStateDecoder(joint_names, reader.deserialize, learn_layouts=reader.is2)
         parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         truth_raws: list[bytes] = []
         messages = 0
         for block_topic, raws, times in _blocks(reader, connections + truth_connections, path):
             if block_topic == topic:
                 messages += len(raws)
-                parts.append(decoder.decode(raws, times))
+                parts.append(decoder.decode_block(raws, times))
             else:
                 truth_raws.extend(raws)
             if progress is not None:

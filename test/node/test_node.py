@@ -97,10 +97,10 @@ def test_output_equals_offline_cascade_with_bad_input_mixed_in(graph) -> None:
         np.testing.assert_allclose(got[i], reference, rtol=0,
                                    atol=1e-12 * np.nanmax(np.abs(reference)))
     assert len(recorder.messages) == n
-    assert node.estimator.rejected['position_shorter_than_name'] == 8
-    assert node.estimator.rejected['no_configured_joint'] == 8
-    assert node.estimator.rejected['empty'] == 8
-    assert node.estimator.rejected['non_finite_position'] == 1
+    assert node.rejected()['position_shorter_than_name'] == 8
+    assert node.rejected()['no_configured_joint'] == 8
+    assert node.rejected()['empty'] == 8
+    assert node.rejected()['non_finite_position'] == 1
 
 
 def test_missing_joints_and_stamps_going_backwards(graph) -> None:
@@ -113,7 +113,7 @@ def test_missing_joints_and_stamps_going_backwards(graph) -> None:
     publisher.publish(joint_state(START_NS - 5 * H_NS, NAMES, [4.0] * 8))  # backwards: reset
     assert spin_until(executor, lambda: len(recorder.messages) == 3, 10.0)
     np.testing.assert_array_equal(recorder.messages[-1][3][0], 0.5)  # re-initialised at 4/8
-    assert node.estimator.rejected['stamp_not_advancing'] == 8
+    assert node.rejected()['stamp_not_advancing'] == 8
     assert node.estimator.resets() == 8
 
 

@@ -1,0 +1,164 @@
+"""Raw JointState bytes to motor angles in the configured joint order.
+
+Shared by the bag reader (blocks of messages) and the live node (one message
+at a time): messages whose byte layout was seen before (same names, frame id
+and array lengths) are read with numpy; any other one is deserialised and
+mapped with :func:`~sihd_ros.estimator.map_joints`, and its layout learned.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+import struct
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from sihd_ros.bags.codec import joint_state_layout, Layout
+from sihd_ros.estimator import map_joints, NO_CONFIGURED_JOINT, NON_FINITE, UNDECODABLE
+
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+#: Distinct layouts learned before the rest is decoded one by one.
+MAX_LAYOUTS = 8
+
+
+@dataclass(frozen=True)
+class _Known:
+    """A learned layout and how its joints map onto the configured ones."""
+
+    layout: Layout
+    mask: np.ndarray  # bytes that are the same in every such message
+    constant: tuple[tuple[int, int, bytes], ...]  # the same, as (start, end, bytes)
+    known: np.ndarray  # which of the message's joints are configured
+    columns: np.ndarray  # their configured column
+    frame_id: str
+
+    def matches(self, raw: bytes) -> bool:
+        # The counts and strings fix where the message ends: bytes past the
+        # layout are padding (rclpy and some RMWs append a few).
+        return len(raw) >= self.layout.size and all(
+            raw[a:b] == part for a, b, part in self.constant)
+
+
+def _runs(mask: np.ndarray, template: bytes) -> tuple[tuple[int, int, bytes], ...]:
+    """Constant byte runs of a layout as (start, end, bytes)."""
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
+    return tuple((int(a), int(b), template[a:b]) for a, b in zip(edges[::2], edges[1::2]))
+
+
+class JointStateDecoder:
+    """Decodes raw JointState messages onto ``joint_names``, counting what it rejects.
+
+    Args:
+        joint_names: Configured joints (column order).
+        deserialize: ``deserialize(raw, typename)`` for messages of no known layout.
+        learn_layouts: Learn fixed layouts (CDR only; off for ROS 1 bags).
+    """
+
+    def __init__(self, joint_names: Sequence[str], deserialize: Callable[[bytes, str], object],
+                 learn_layouts: bool = True) -> None:
+        self.index = {name: j for j, name in enumerate(joint_names)}
+        self.deserialize = deserialize
+        self.learn_layouts = learn_layouts
+        self.layouts: list[_Known] = []
+        self.rejected: Counter = Counter()
+        self.unknown = 0
+
+    def _learn(self, message) -> None:
+        """Add the fixed layout of a well-formed message."""
+        names = list(message.name)
+        n = len(names)
+        lengths = (len(message.position), len(message.velocity), len(message.effort))
+        if (len(self.layouts) >= MAX_LAYOUTS or not self.learn_layouts or n == 0
+                or lengths[0] != n or len(set(names)) != n):
+            return
+        layout = joint_state_layout(names, lengths, message.header.frame_id)
+        mask = layout.constant_mask()
+        self.layouts.append(_Known(
+            layout, mask, _runs(mask, layout.template.tobytes()),
+            np.array([name in self.index for name in names]),
+            np.array([self.index.get(name, -1) for name in names]), message.header.frame_id))
+
+    def _place(self, known: _Known, positions: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Configured-order angles of (T, n) positions; counts unknown and non-finite."""
+        self.unknown += int((~known.known).sum()) * positions.shape[0]
+        values = positions[:, known.known]
+        finite = np.isfinite(values)
+        if not finite.all():
+            self.rejected[NON_FINITE] += int((~finite).sum())
+        rows[:, known.columns[known.known]] = np.where(finite, values, np.nan)
+        return rows
+
+    def decode_one(self, raw: bytes) -> Optional[tuple[int, np.ndarray, str]]:
+        """Return (stamp ns, (J,) motor angles, frame id), or None if rejected."""
+        for known in self.layouts:
+            if known.matches(raw):
+                if not known.known.any():
+                    self.rejected[NO_CONFIGURED_JOINT] += 1
+                    return None
+                sec, nanosec = struct.unpack_from('<iI', raw, known.layout.stamp)
+                offset, count = known.layout.arrays[0]
+                positions = np.frombuffer(raw, '<f8', count, offset)[None]
+                row = self._place(known, positions, np.full((1, len(self.index)), np.nan))
+                return sec * 1_000_000_000 + nanosec, row[0], known.frame_id
+        return self._decode_slow(raw)
+
+    def _decode_slow(self, raw: bytes) -> Optional[tuple[int, np.ndarray, str]]:
+        try:
+            message = self.deserialize(raw, JOINT_STATE)
+        except Exception:  # noqa: B902 - any decoding failure is one bad message
+            self.rejected[UNDECODABLE] += 1
+            return None
+        row = map_joints(self.index, list(message.name), message.position)
+        self.unknown += row.unknown
+        if row.rejected is not None:
+            self.rejected[row.rejected] += 1
+            return None
+        if row.non_finite:
+            self.rejected[NON_FINITE] += row.non_finite
+        self._learn(message)
+        stamp = message.header.stamp
+        return (int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec), row.motor_angles,
+                message.header.frame_id)
+
+    def decode_block(self, raws: list[bytes], log_times: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return (stamps, log_times, motor angles) of the messages kept, in order."""
+        n = len(raws)
+        lengths = np.fromiter(map(len, raws), dtype=np.int64, count=n)
+        stamps = np.zeros(n, dtype=np.int64)
+        angles = np.full((n, len(self.index)), np.nan)
+        keep = np.zeros(n, dtype=bool)
+        done = np.zeros(n, dtype=bool)
+        while not done.all():
+            for known in self.layouts:
+                size = known.layout.size
+                candidates = np.flatnonzero(~done & (lengths >= size))
+                if candidates.size == 0:
+                    continue
+                block = np.frombuffer(b''.join([raws[i][:size] for i in candidates]),
+                                      dtype=np.uint8).reshape(-1, size)
+                match = (block[:, known.mask] == known.layout.template[known.mask]).all(axis=1)
+                rows = candidates[match]
+                if rows.size == 0:
+                    continue
+                done[rows] = True
+                if not known.known.any():
+                    self.rejected[NO_CONFIGURED_JOINT] += rows.size
+                    self.unknown += known.known.size * rows.size
+                    continue
+                block_stamps, arrays = known.layout.decode(block[match])
+                angles[rows] = self._place(known, arrays[0], angles[rows])
+                stamps[rows] = block_stamps
+                keep[rows] = True
+            pending = np.flatnonzero(~done)
+            if pending.size == 0:
+                break
+            k = int(pending[0])
+            done[k] = True
+            decoded = self._decode_slow(raws[k])
+            if decoded is not None:
+                stamps[k], angles[k], _ = decoded
+                keep[k] = True
+        return stamps[keep], log_times[keep], angles[keep]
