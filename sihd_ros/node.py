@@ -27,9 +27,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from sihd_ros.estimation import timing
 from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout
 from sihd_ros.bags.joint_states import JointStateDecoder
+from sihd_ros.estimation import timing
 from sihd_ros.estimator import WinchEstimator
 from sihd_ros.settings import EstimatorConfig, NODE_NAME, Setting, SETTINGS
 from trajectory_msgs.msg import JointTrajectory
@@ -243,7 +243,7 @@ class SihdNode(Node):
 
 @lru_cache(maxsize=64)
 def _output_layouts(joint_names: tuple[str, ...], used: bytes, frame_id: str):
-    """JointState and JointTrajectory layouts of the joints in ``used`` (an index array)."""
+    """Return the output layouts (JointState, JointTrajectory) of the joints in ``used``."""
     names = [joint_names[j] for j in np.frombuffer(used, dtype=np.int64)]
     return (joint_state_layout(names, (len(names), len(names), 0), frame_id),
             joint_trajectory_layout(names, frame_id))
