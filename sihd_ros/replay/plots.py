@@ -15,6 +15,23 @@ COLOURS = {'sihd2': 'tab:blue', 'diop': 'tab:orange', 'backward_difference': 'ta
 LABELS = {'sihd2': 'SIHD-2', 'diop': 'Diop et al.', 'backward_difference': 'backward diff.'}
 
 
+def _save(figure, path: Path) -> Path:
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+    return path
+
+
+def _compare(axis, t, data: ReplayData, series: str, j: int, methods=('diop', 'sihd2'),
+             linewidth: float = 0.8) -> None:
+    """Plot one quantity of several methods for joint ``j`` (``series`` has a {})."""
+    for method in methods:
+        axis.plot(t, data.series(series.format(method))[:, j], color=COLOURS[method],
+                  linewidth=linewidth, label=LABELS[method])
+    axis.grid(alpha=0.3)
+    axis.legend(loc='upper right', fontsize=8)
+
+
 def _mark_window(axis, options: ReplayOptions) -> None:
     for edge in options.window:
         axis.axvline(edge, color='k', linestyle='--', linewidth=0.8)
@@ -42,11 +59,8 @@ def winches(data: ReplayData, out: Path) -> list[Path]:
                                     'acceleration': 'SIHD-2 acceleration'}[key])
         for axis in axes[-1]:
             axis.set_xlabel('time (s)')
-        figure.tight_layout()
-        path = out / f'fig{4 + figure_index}_winches_{group[0] + 1}-{group[-1] + 1}.png'
-        figure.savefig(path, dpi=90)
-        plt.close(figure)
-        paths.append(path)
+        paths.append(_save(figure, out / f'fig{4 + figure_index}_winches_'
+                                         f'{group[0] + 1}-{group[-1] + 1}.png'))
     return paths
 
 
@@ -57,44 +71,30 @@ def one_winch(data: ReplayData, options: ReplayOptions, out: Path, j: int = 0) -
     axes[0].plot(t, data.series('angle')[:, j], color='k', linewidth=0.8, label='q (measured)')
     axes[0].plot(t, data.series('sihd2.position')[:, j], color=COLOURS['sihd2'],
                  linewidth=0.8, label='SIHD-2 z1')
+    axes[0].grid(alpha=0.3)
+    axes[0].legend(loc='upper right', fontsize=8)
     for axis, key, unit in ((axes[1], 'velocity', 'rad/s'),
                             (axes[2], 'acceleration', 'rad/s²')):
-        for method in ('diop', 'sihd2'):
-            axis.plot(t, data.series(f'{method}.{key}')[:, j], color=COLOURS[method],
-                      linewidth=0.8, label=LABELS[method])
+        _compare(axis, t, data, '{}.' + key, j)
         axis.set_ylabel(f'{key} ({unit})')
     axes[0].set_ylabel('angle (rad)')
     axes[-1].set_xlabel('time (s)')
     for axis in axes:
         _mark_window(axis, options)
-        axis.grid(alpha=0.3)
-        axis.legend(loc='upper right', fontsize=8)
     axes[0].set_title(f'{data.joint_names[j]}: SIHD-2 and Diop et al. '
                       f'(σ window {options.window[0]:g}–{options.window[1]:g} s dashed)')
-    figure.tight_layout()
-    path = out / f'fig6_{data.joint_names[j]}.png'
-    figure.savefig(path, dpi=90)
-    plt.close(figure)
-    return path
+    return _save(figure, out / f'fig6_{data.joint_names[j]}.png')
 
 
 def backward_vs_sihd(data: ReplayData, out: Path, j: int = 0) -> Path:
     """Fig. 7: backward difference against SIHD-2 velocity."""
     t = data.series('seconds')
     figure, axis = plt.subplots(figsize=(10, 4))
-    for method in ('backward_difference', 'sihd2'):
-        axis.plot(t, data.series(f'{method}.velocity')[:, j], color=COLOURS[method],
-                  linewidth=0.6, label=LABELS[method])
+    _compare(axis, t, data, '{}.velocity', j, ('backward_difference', 'sihd2'), 0.6)
     axis.set_xlabel('time (s)')
     axis.set_ylabel('velocity (rad/s)')
     axis.set_title(f'{data.joint_names[j]}: backward difference vs SIHD-2')
-    axis.grid(alpha=0.3)
-    axis.legend(loc='upper right')
-    figure.tight_layout()
-    path = out / f'fig7_{data.joint_names[j]}_backward_difference.png'
-    figure.savefig(path, dpi=90)
-    plt.close(figure)
-    return path
+    return _save(figure, out / f'fig7_{data.joint_names[j]}_backward_difference.png')
 
 
 def truth_errors(data: ReplayData, out: Path, j: int = 0) -> Path:
@@ -103,20 +103,12 @@ def truth_errors(data: ReplayData, out: Path, j: int = 0) -> Path:
     figure, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for axis, key, unit in ((axes[0], 'velocity', 'rad/s'),
                             (axes[1], 'acceleration', 'rad/s²')):
-        for method in ('diop', 'sihd2'):
-            axis.plot(t, data.series(f'error.{method}.{key}')[:, j], color=COLOURS[method],
-                      linewidth=0.7, label=LABELS[method])
+        _compare(axis, t, data, 'error.{}.' + key, j, linewidth=0.7)
         axis.set_ylabel(f'{key} error ({unit})')
-        axis.grid(alpha=0.3)
-        axis.legend(loc='upper right', fontsize=8)
     axes[-1].set_xlabel('time (s)')
     axes[0].set_title(f'{data.joint_names[j]}: estimate − ground truth '
                       '(backward difference left out: its noise hides the others)')
-    figure.tight_layout()
-    path = out / f'errors_{data.joint_names[j]}.png'
-    figure.savefig(path, dpi=90)
-    plt.close(figure)
-    return path
+    return _save(figure, out / f'errors_{data.joint_names[j]}.png')
 
 
 def all_figures(data: ReplayData, options: ReplayOptions, out: Path,
