@@ -11,8 +11,13 @@ SUITES = ('core', 'node', 'replay')
 def main() -> None:
     """Run the chosen suites in turn."""
     parser = argparse.ArgumentParser(prog='python -m bench', description=__doc__)
-    parser.add_argument('suites', nargs='*', choices=SUITES, default=list(SUITES))
-    for suite in parser.parse_args().suites:
+    parser.add_argument('suites', nargs='*', metavar='suite',
+                        help=f'suites to run, of {", ".join(SUITES)} (default: all)')
+    suites = parser.parse_args().suites or SUITES
+    unknown = sorted(set(suites) - set(SUITES))
+    if unknown:
+        parser.error(f'unknown suite(s) {unknown}; choose from {list(SUITES)}')
+    for suite in suites:
         print(f'== {suite} ==', flush=True)
         importlib.import_module(f'bench.{suite}').main()
 
