@@ -9,7 +9,6 @@ acceleration) and ``/diagnostics``. All estimator math is in
 from __future__ import annotations
 
 from collections import Counter
-from functools import lru_cache
 import math
 import sys
 import time
@@ -27,7 +26,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout
+from sihd_ros.bags.codec import estimate_layouts
 from sihd_ros.bags.joint_states import JointStateDecoder
 from sihd_ros.estimation import timing
 from sihd_ros.estimator import WinchEstimator
@@ -183,8 +182,8 @@ class SihdNode(Node):
                                    throttle_duration_sec=5.0)
 
     def _publish(self, stamp: int, frame_id: str, used: np.ndarray, estimate) -> None:
-        states, estimates = _output_layouts(self.estimator.joint_names, used.tobytes(),
-                                            frame_id)
+        names = self.estimator.joint_names
+        states, estimates = estimate_layouts(tuple(names[j] for j in used), frame_id)
         position = estimate.position[0, used]
         velocity = estimate.velocity[0, used]
         self.states_publisher.publish(states.encode_one(stamp, position, velocity))
@@ -239,14 +238,6 @@ class SihdNode(Node):
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_publisher.publish(array)
-
-
-@lru_cache(maxsize=64)
-def _output_layouts(joint_names: tuple[str, ...], used: bytes, frame_id: str):
-    """Return the output layouts (JointState, JointTrajectory) of the joints in ``used``."""
-    names = [joint_names[j] for j in np.frombuffer(used, dtype=np.int64)]
-    return (joint_state_layout(names, (len(names), len(names), 0), frame_id),
-            joint_trajectory_layout(names, frame_id))
 
 
 def main(args: Optional[Sequence[str]] = None) -> int:

@@ -10,6 +10,7 @@ rosbags' own serialiser.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 import struct
 from typing import Optional, Sequence
 
@@ -171,3 +172,15 @@ def joint_trajectory_layout(names: Sequence[str], frame_id: str = '') -> Layout:
     data = CDR_LE + bytes(body.data)
     return Layout(np.frombuffer(data, dtype=np.uint8), stamp + 4,
                   tuple((o + 4, c) for o, c in arrays), tuple(o + 4 for o in body.padding))
+
+
+@lru_cache(maxsize=64)
+def estimate_layouts(names: tuple[str, ...], frame_id: str = '') -> tuple[Layout, Layout]:
+    """Layouts of the node's two outputs for these joints.
+
+    Returns:
+        ``~/joint_states`` (JointState with position and velocity) and
+        ``~/joint_estimates`` (JointTrajectory with one point).
+    """
+    return (joint_state_layout(names, (len(names), len(names), 0), frame_id),
+            joint_trajectory_layout(names, frame_id))

@@ -87,10 +87,6 @@ class SampleClock:
         self._reset = np.zeros((1, n_joints), dtype=bool)
         self._status = np.zeros((1, n_joints), dtype=np.int8)
 
-    def forget(self, joints=None) -> None:
-        """Forget the last stamp of the chosen joints (all when None)."""
-        self.has_last[slice(None) if joints is None else joints] = False
-
     def classify_one(self, stamp_ns: int, present: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Like :meth:`classify` for one message: length-J (steps, reset, status)."""

@@ -12,7 +12,7 @@ from typing import Callable, Optional, TextIO
 
 import numpy as np
 
-from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout
+from sihd_ros.bags.codec import estimate_layouts
 from sihd_ros.bags.reader import GroundTruth, JointStates
 from sihd_ros.bags.writer import TYPESTORE, write_interleaved
 from sihd_ros.estimation import backward_difference, diop, Estimate
@@ -100,33 +100,6 @@ def fill_gaps(angles: np.ndarray) -> np.ndarray:
     return filled
 
 
-def _slow_messages(layout_rows: np.ndarray, accepted: np.ndarray, stamps: np.ndarray,
-                   names: tuple[str, ...], estimate: Estimate) -> tuple[list, list]:
-    """Serialise JointState and JointTrajectory for rows where some joints are absent."""
-    types = TYPESTORE.types
-    states, estimates = [], []
-    for k in layout_rows:
-        used = np.flatnonzero(accepted[k])
-        joint_names = [names[j] for j in used]
-        stamp = types['builtin_interfaces/msg/Time'](
-            sec=int(stamps[k] // 1_000_000_000), nanosec=int(stamps[k] % 1_000_000_000))
-        header = types['std_msgs/msg/Header'](stamp=stamp, frame_id='')
-        position = estimate.position[k, used]
-        velocity = estimate.velocity[k, used]
-        states.append(bytes(TYPESTORE.serialize_cdr(types['sensor_msgs/msg/JointState'](
-            header=header, name=joint_names, position=position, velocity=velocity,
-            effort=np.zeros(0)), 'sensor_msgs/msg/JointState')))
-        point = types['trajectory_msgs/msg/JointTrajectoryPoint'](
-            positions=position, velocities=velocity,
-            accelerations=estimate.acceleration[k, used], effort=np.zeros(0),
-            time_from_start=types['builtin_interfaces/msg/Duration'](sec=0, nanosec=0))
-        estimates.append(bytes(TYPESTORE.serialize_cdr(
-            types['trajectory_msgs/msg/JointTrajectory'](
-                header=header, joint_names=joint_names, points=[point]),
-            'trajectory_msgs/msg/JointTrajectory')))
-    return states, estimates
-
-
 def _truth_rows(states: JointStates, truth: Optional[GroundTruth]) -> np.ndarray:
     """Row index in ``states`` of each ground-truth stamp (-1: no such row)."""
     if truth is None:
@@ -174,8 +147,6 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
     row_steps = np.r_[diop_step, np.where(steps > 0, steps, np.nan)]
 
     connections = _connections(writer) if writer is not None else None
-    full_state = joint_state_layout(names, (n_joints, n_joints, 0))
-    full_trajectory = joint_trajectory_layout(names)
     halo = options.diop_window
     for start in range(0, n_rows, BLOCK_ROWS):
         stop = min(n_rows, start + BLOCK_ROWS)
@@ -223,7 +194,7 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
         if writer is not None:
             data.messages_written += _write_block(
                 writer, connections, stamps[rows], states.log_times_ns[rows], result.accepted,
-                names, sihd, dio, bd, full_state, full_trajectory)
+                names, sihd, dio, bd)
         if csv is not None:
             _write_csv(csv, stamps[rows], sihd, dio, bd, names, header=start == 0)
         if progress is not None:
@@ -240,27 +211,32 @@ def _connections(writer) -> dict[str, object]:
             for topic, kind in kinds.items()}
 
 
-def _write_block(writer, connections, stamps, log_times, accepted, names, sihd, dio, bd,
-                 full_state, full_trajectory) -> int:
-    """Write one block of the four output topics, in log-time order."""
-    every_joint = accepted.all(axis=1)
-    some_joint = accepted.any(axis=1) & ~every_joint
-    full = np.flatnonzero(every_joint)
-    partial = np.flatnonzero(some_joint)
-    streams = [
-        (connections[NODE_STATES], log_times[full], full_state.encode(
-            stamps[full], sihd.position[full], sihd.velocity[full])),
-        (connections[NODE_ESTIMATES], log_times[full], full_trajectory.encode(
-            stamps[full], sihd.position[full], sihd.velocity[full], sihd.acceleration[full])),
-    ]
-    if partial.size:
-        partial_states, partial_estimates = _slow_messages(partial, accepted, stamps, names,
-                                                           sihd)
-        streams += [(connections[NODE_STATES], log_times[partial], partial_states),
-                    (connections[NODE_ESTIMATES], log_times[partial], partial_estimates)]
+def _write_block(writer, connections, stamps, log_times, accepted, names, sihd, dio,
+                 bd) -> int:
+    """Write one block of the four output topics.
+
+    The node's topics list, per message, the joints that message updated:
+    rows are grouped by that set and each group is encoded in one batch.
+    """
+    streams = []
+    patterns, group = np.unique(accepted, axis=0, return_inverse=True)
+    for g, used in enumerate(patterns):
+        rows = np.flatnonzero(group.ravel() == g)
+        if not used.any():
+            continue
+        states, estimates = estimate_layouts(tuple(n for n, u in zip(names, used) if u))
+        position = sihd.position[rows][:, used]
+        velocity = sihd.velocity[rows][:, used]
+        streams += [
+            (connections[NODE_STATES], log_times[rows],
+             states.encode(stamps[rows], position, velocity)),
+            (connections[NODE_ESTIMATES], log_times[rows], estimates.encode(
+                stamps[rows], position, velocity, sihd.acceleration[rows][:, used])),
+        ]
+    trajectory = estimate_layouts(tuple(names))[1]
     for topic, estimate in ((DIOP_ESTIMATES, dio), (BD_ESTIMATES, bd)):
         finite = np.flatnonzero(np.isfinite(estimate.acceleration).all(axis=1))
-        streams.append((connections[topic], log_times[finite], full_trajectory.encode(
+        streams.append((connections[topic], log_times[finite], trajectory.encode(
             stamps[finite], estimate.position[finite], estimate.velocity[finite],
             estimate.acceleration[finite])))
     return write_interleaved(writer, streams)

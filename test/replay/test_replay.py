@@ -141,6 +141,12 @@ def test_faulty_bag_completes_and_reports_its_faults(faulty_bag, tmp_path) -> No
     assert not (out / 'figures').exists()
     sigma = report['joints']['winch_3']['sigma']['velocity']
     assert all(np.isfinite(v) for v in sigma.values())
+    # Like the node, a message lists only the joints it updated (NaN samples skipped).
+    estimates = read_topic(out / 'estimates', '/sihd_node/joint_estimates')
+    partial = [m for _, m in estimates if len(m.joint_names) < 8]
+    assert len(estimates) == info['samples'] and partial
+    assert all(len(m.points[0].accelerations) == len(m.joint_names) for m in partial)
+    assert all(np.isfinite(m.points[0].velocities).all() for m in partial)
 
 
 @pytest.mark.parametrize('make, message', [
