@@ -21,6 +21,10 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+try:
+    from rclpy.experimental import EventsExecutor
+except ImportError:  # rclpy before Jazzy
+    EventsExecutor = None
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -240,6 +244,22 @@ class SihdNode(Node):
         self.diagnostics_publisher.publish(array)
 
 
+def spin(node: Node) -> None:
+    """Spin until shutdown, with the C++ events executor where rclpy has it.
+
+    It costs a fraction of the Python executor per message. Its ``spin()``
+    does not return on SIGINT here, so it is driven by ``spin_once`` with a
+    timeout, which lets the shutdown from the signal handler end the loop.
+    """
+    if EventsExecutor is None:
+        rclpy.spin(node)
+        return
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    while node.context.ok():
+        executor.spin_once(timeout_sec=0.1)
+
+
 def main(args: Optional[Sequence[str]] = None) -> int:
     """Run the node until SIGINT/SIGTERM; returns the exit code."""
     rclpy.init(args=args)
@@ -247,7 +267,7 @@ def main(args: Optional[Sequence[str]] = None) -> int:
     code = 0
     try:
         node = SihdNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as error:

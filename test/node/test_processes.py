@@ -116,3 +116,31 @@ def test_colcon_build_installs_a_node_that_estimates(recorder, bag_factory, tmp_
         seconds=2.0, cwd=tmp_path)
     assert received >= 0.99 * sent and received > 1000, err
     assert code == 0, err
+
+
+def test_parameter_services_of_the_node_process(recorder):
+    """main()'s executor serves the parameter services: refusal with reason, then success."""
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    node_process = subprocess.Popen([str(BIN / 'sihd_node')], stderr=subprocess.PIPE, text=True)
+    client_node, executor = recorder
+    try:
+        setter = client_node.create_client(SetParameters, '/sihd_node/set_parameters')
+        getter = client_node.create_client(GetParameters, '/sihd_node/get_parameters')
+        assert spin_until(executor, lambda: setter.service_is_ready()
+                          and getter.service_is_ready(), 30.0)
+        results = []
+        for value in (1.0, 0.8):
+            future = setter.call_async(SetParameters.Request(parameters=[Parameter(
+                name='alpha', value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                   double_value=value))]))
+            assert spin_until(executor, future.done, 10.0)
+            results.append(future.result().results[0])
+        future = getter.call_async(GetParameters.Request(names=['alpha']))
+        assert spin_until(executor, future.done, 10.0)
+    finally:
+        code, err = stop(node_process, signal.SIGTERM)
+    assert not results[0].successful and 'alpha = 1.0 is outside' in results[0].reason
+    assert results[1].successful
+    assert future.result().values[0].double_value == 0.8
+    assert code == 0 and 'Traceback' not in err, err
