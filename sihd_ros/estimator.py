@@ -167,12 +167,17 @@ class WinchEstimator:
         """Estimate one message (the node's path): as :meth:`process` with T = 1."""
         present = np.isfinite(motor_angles)
         steps, reset, status = self.clock.classify_one(stamp_ns, present)
-        accepted = present & (status != timing.NOT_ADVANCING)
-        estimate = self.cascade.step(np.where(accepted, motor_angles / self._config.gear_ratio,
-                                              np.nan), steps, reset)
         self.status_count[self._joint_range, status] += 1
-        if not accepted.all() and (status == timing.NOT_ADVANCING).any():
-            self.rejected[NOT_ADVANCING] += int((status == timing.NOT_ADVANCING).sum())
+        angles = motor_angles / self._config.gear_ratio
+        if status.max() < timing.NOT_ADVANCING:  # the usual case: every sample used
+            accepted = present
+        else:
+            accepted = present & (status != timing.NOT_ADVANCING)
+            angles[~accepted] = np.nan
+            not_advancing = int((status == timing.NOT_ADVANCING).sum())
+            if not_advancing:
+                self.rejected[NOT_ADVANCING] += not_advancing
+        estimate = self.cascade.step(angles, steps, reset)
         return Result(Estimate(estimate.position[None], estimate.velocity[None],
                                estimate.acceleration[None]), accepted[None], status[None])
 

@@ -81,6 +81,7 @@ class SihdNode(Node):
         self.estimator = WinchEstimator(EstimatorConfig.from_values(self.values))
         WinchEstimator.warm_up(self.estimator.config)
         self.decoder = self._decoder()
+        self._layouts: dict = {}  # output layouts by (joints used, frame id)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -138,6 +139,7 @@ class SihdNode(Node):
             self.diagnostics_timer.reset()
         if self.estimator.reconfigure(EstimatorConfig.from_values(self.values)):
             self.decoder = self._decoder()
+            self._layouts = {}
             self._period_start = (time.monotonic(), self.received, self.accepted_messages,
                                   self.estimator.cascade.inside_count.copy(),
                                   self.estimator.status_count.copy())
@@ -175,6 +177,8 @@ class SihdNode(Node):
         self.callbacks += 1
 
     def _report_timing(self, status: np.ndarray) -> None:
+        if status.max() <= timing.FIRST:  # the usual case: nothing to say
+            return
         if (status == timing.BACKWARDS_RESET).any():
             self.get_logger().warn('stamps went backwards (replayed or restarted source?): '
                                    'reset the joints concerned', throttle_duration_sec=5.0)
@@ -186,13 +190,20 @@ class SihdNode(Node):
                                    throttle_duration_sec=5.0)
 
     def _publish(self, stamp: int, frame_id: str, used: np.ndarray, estimate) -> None:
-        names = self.estimator.joint_names
-        states, estimates = estimate_layouts(tuple(names[j] for j in used), frame_id)
-        position = estimate.position[0, used]
-        velocity = estimate.velocity[0, used]
+        key = (used.tobytes(), frame_id)
+        layouts = self._layouts.get(key)
+        if layouts is None:
+            names = self.estimator.joint_names
+            layouts = self._layouts[key] = estimate_layouts(tuple(names[j] for j in used),
+                                                            frame_id)
+        states, estimates = layouts
+        every = used.size == len(self.estimator.joint_names)
+        position, velocity, acceleration = (
+            values[0] if every else values[0, used]
+            for values in (estimate.position, estimate.velocity, estimate.acceleration))
         self.states_publisher.publish(states.encode_one(stamp, position, velocity))
-        self.estimates_publisher.publish(estimates.encode_one(
-            stamp, position, velocity, estimate.acceleration[0, used]))
+        self.estimates_publisher.publish(estimates.encode_one(stamp, position, velocity,
+                                                              acceleration))
 
     # Diagnostics ------------------------------------------------------------
 

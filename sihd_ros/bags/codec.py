@@ -10,7 +10,7 @@ rosbags' own serialiser.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 import struct
 from typing import Optional, Sequence
 
@@ -82,6 +82,10 @@ class Layout:
     arrays: tuple[tuple[int, int], ...]
     padding: tuple[int, ...] = ()
 
+    @cached_property
+    def _template_bytes(self) -> bytes:
+        return self.template.tobytes()
+
     @property
     def size(self) -> int:
         """Length of one message in bytes."""
@@ -116,7 +120,7 @@ class Layout:
 
     def encode_one(self, stamp_ns: int, *arrays: np.ndarray) -> bytes:
         """Build one message (the node's per-sample path)."""
-        data = bytearray(self.template.tobytes())
+        data = bytearray(self._template_bytes)
         sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
         struct.pack_into('<iI', data, self.stamp, sec, nanosec)
         for (offset, count), values in zip(self.arrays, arrays):

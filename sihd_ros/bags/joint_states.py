@@ -33,6 +33,7 @@ class _Known:
     known: np.ndarray  # which of the message's joints are configured
     columns: np.ndarray  # their configured column
     frame_id: str
+    identity: bool  # exactly the configured joints, in configured order
 
     def matches(self, raw: bytes) -> bool:
         # The counts and strings fix where the message ends: bytes past the
@@ -78,10 +79,14 @@ class JointStateDecoder:
         self.layouts.append(_Known(
             layout, mask, _runs(mask, layout.template.tobytes()),
             np.array([name in self.index for name in names]),
-            np.array([self.index.get(name, -1) for name in names]), message.header.frame_id))
+            np.array([self.index.get(name, -1) for name in names]), message.header.frame_id,
+            names == list(self.index)))
 
     def _place(self, known: _Known, positions: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """Configured-order angles of (T, n) positions; counts unknown and non-finite."""
+        if known.identity:  # the usual message: every configured joint, in order
+            if np.isfinite(positions).all():
+                return positions.copy()
         self.unknown += int((~known.known).sum()) * positions.shape[0]
         values = positions[:, known.known]
         finite = np.isfinite(values)
