@@ -16,6 +16,7 @@ import numpy as np
 
 from sihd_ros.estimation import Cascade, Estimate
 from sihd_ros.estimation import timing
+from sihd_ros.estimation.sample import estimate_sample
 from sihd_ros.settings import EstimatorConfig
 
 #: Reasons a whole message is rejected.
@@ -104,7 +105,11 @@ class WinchEstimator:
         #: Per-joint counts of each timing status (J, len(STATUS_NAMES)).
         self.status_count = np.zeros((len(config.joint_names), len(timing.STATUS_NAMES)),
                                      dtype=np.int64)
-        self._joint_range = np.arange(len(config.joint_names))
+        n = len(config.joint_names)
+        # stamps, present, steps, reset, status, angles, accepted, out of estimate_sample.
+        self._buffers = (np.zeros(1, np.int64), np.zeros((1, n), bool), np.zeros((1, n)),
+                         np.zeros((1, n), bool), np.zeros((1, n), np.int8), np.zeros((1, n)),
+                         np.zeros((1, n), bool), np.zeros((3, 1, n)))
         #: Rejected messages and skipped samples, by reason.
         self.rejected: Counter[str] = Counter()
 
@@ -165,21 +170,15 @@ class WinchEstimator:
 
     def process_one(self, stamp_ns: int, motor_angles: np.ndarray) -> Result:
         """Estimate one message (the node's path): as :meth:`process` with T = 1."""
-        present = np.isfinite(motor_angles)
-        steps, reset, status = self.clock.classify_one(stamp_ns, present)
-        self.status_count[self._joint_range, status] += 1
-        angles = motor_angles / self._config.gear_ratio
-        if status.max() < timing.NOT_ADVANCING:  # the usual case: every sample used
-            accepted = present
-        else:
-            accepted = present & (status != timing.NOT_ADVANCING)
-            angles[~accepted] = np.nan
-            not_advancing = int((status == timing.NOT_ADVANCING).sum())
-            if not_advancing:
-                self.rejected[NOT_ADVANCING] += not_advancing
-        estimate = self.cascade.step(angles, steps, reset)
-        return Result(Estimate(estimate.position[None], estimate.velocity[None],
-                               estimate.acceleration[None]), accepted[None], status[None])
+        clock = self.clock
+        rejected = estimate_sample(
+            stamp_ns, np.asarray(motor_angles, dtype=np.float64), self._config.gear_ratio,
+            clock.last_ns, clock.has_last, clock.nominal_step, int(round(clock.max_gap * 1e9)),
+            *self.cascade.kernel_state(), self.status_count, *self._buffers)
+        if rejected:
+            self.rejected[NOT_ADVANCING] += rejected
+        *_, status, _, accepted, out = self._buffers
+        return Result(Estimate(*out.copy()), accepted.copy(), status.copy())
 
     @staticmethod
     def warm_up(config: EstimatorConfig) -> None:

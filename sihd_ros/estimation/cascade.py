@@ -98,6 +98,10 @@ class Cascade:
         self._params = params
         self._coefficients = params.as_array()
 
+    def kernel_state(self) -> tuple[np.ndarray, ...]:
+        """(coefficients, state, pending, inside_count), updated in place by the kernels."""
+        return self._coefficients, self._state, self._pending, self.inside_count
+
     @property
     def state(self) -> np.ndarray:
         """Copy of the (J, 4) state: stage-1 z1, z2, stage-2 z1, z2."""

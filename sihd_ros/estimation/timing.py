@@ -80,22 +80,6 @@ class SampleClock:
         self.max_gap = float(max_gap)
         self.last_ns = np.zeros(n_joints, dtype=np.int64)
         self.has_last = np.zeros(n_joints, dtype=bool)
-        # Buffers of the one-message path (same kernel, no per-call allocation).
-        self._stamp = np.zeros(1, dtype=np.int64)
-        self._present = np.zeros((1, n_joints), dtype=bool)
-        self._steps = np.zeros((1, n_joints))
-        self._reset = np.zeros((1, n_joints), dtype=bool)
-        self._status = np.zeros((1, n_joints), dtype=np.int8)
-
-    def classify_one(self, stamp_ns: int, present: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Like :meth:`classify` for one message: length-J (steps, reset, status)."""
-        self._stamp[0] = stamp_ns
-        self._present[0] = present
-        sample_steps(self._stamp, self._present, self.last_ns, self.has_last,
-                     self.nominal_step, int(round(self.max_gap * 1e9)), self._steps,
-                     self._reset, self._status)
-        return self._steps[0].copy(), self._reset[0].copy(), self._status[0].copy()
 
     def classify(self, stamps_ns: np.ndarray, present: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
