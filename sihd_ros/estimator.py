@@ -97,15 +97,13 @@ class WinchEstimator:
 
     def _start(self, config: EstimatorConfig) -> None:
         """(Re)initialise every joint and counter for ``config``."""
+        n = len(config.joint_names)
         self._config = config
         self.index = {name: j for j, name in enumerate(config.joint_names)}
-        self.cascade = Cascade(config.params, len(config.joint_names), config.sample_period)
-        self.clock = timing.SampleClock(len(config.joint_names), config.sample_period,
-                                        config.max_gap)
+        self.cascade = Cascade(config.params, n, config.sample_period)
+        self.clock = timing.SampleClock(n, config.sample_period, config.max_gap)
         #: Per-joint counts of each timing status (J, len(STATUS_NAMES)).
-        self.status_count = np.zeros((len(config.joint_names), len(timing.STATUS_NAMES)),
-                                     dtype=np.int64)
-        n = len(config.joint_names)
+        self.status_count = np.zeros((n, len(timing.STATUS_NAMES)), dtype=np.int64)
         # stamps, present, steps, reset, status, angles, accepted, out of estimate_sample.
         self._buffers = (np.zeros(1, np.int64), np.zeros((1, n), bool), np.zeros((1, n)),
                          np.zeros((1, n), bool), np.zeros((1, n), np.int8), np.zeros((1, n)),

@@ -105,8 +105,7 @@ class SihdNode(Node):
         self.received = 0
         self.accepted_messages = 0
         self.last_input: Optional[float] = None
-        self._period_start = (time.monotonic(), 0, 0, self.estimator.cascade.inside_count.copy(),
-                              self.estimator.status_count.copy())
+        self._period_start = self._snapshot()
         self.get_logger().info(
             f'estimating {len(self.estimator.joint_names)} joints from '
             f'{self.subscription.topic_name} ({self.values["qos_reliability"]}), gear ratio '
@@ -140,9 +139,7 @@ class SihdNode(Node):
         if self.estimator.reconfigure(EstimatorConfig.from_values(self.values)):
             self.decoder = self._decoder()
             self._layouts = {}
-            self._period_start = (time.monotonic(), self.received, self.accepted_messages,
-                                  self.estimator.cascade.inside_count.copy(),
-                                  self.estimator.status_count.copy())
+            self._period_start = self._snapshot()
             self.get_logger().info(
                 f're-initialised for joints {list(self.estimator.joint_names)}, gear ratio '
                 f'{self.estimator.config.gear_ratio:g}')
@@ -207,6 +204,12 @@ class SihdNode(Node):
 
     # Diagnostics ------------------------------------------------------------
 
+    def _snapshot(self, now: Optional[float] = None) -> tuple:
+        """Counters at the start of a diagnostics period."""
+        return (time.monotonic() if now is None else now, self.received,
+                self.accepted_messages, self.estimator.cascade.inside_count.copy(),
+                self.estimator.status_count.copy())
+
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()
         began, received, accepted, inside_before, status_before = self._period_start
@@ -215,9 +218,7 @@ class SihdNode(Node):
         stepped = (self.estimator.status_count - status_before)[:, timing.ACCEPTED]
         period_received = self.received - received
         period_rejected = period_received - (self.accepted_messages - accepted)
-        self._period_start = (now, self.received, self.accepted_messages,
-                              self.estimator.cascade.inside_count.copy(),
-                              self.estimator.status_count.copy())
+        self._period_start = self._snapshot(now)
         silence = None if self.last_input is None else now - self.last_input
         level, text = DiagnosticStatus.OK, 'estimating'
         if silence is None:
