@@ -21,6 +21,10 @@ class Estimate:
     velocity: np.ndarray
     acceleration: np.ndarray
 
+    def rows(self, index) -> Estimate:
+        """Return the estimate at ``index`` along the first (time) axis."""
+        return Estimate(self.position[index], self.velocity[index], self.acceleration[index])
+
 
 def as_steps(h: ArrayLike, shape: tuple[int, int],
              first_used: Optional[np.ndarray] = None) -> np.ndarray:

@@ -15,7 +15,7 @@ import numpy as np
 from sihd_ros.bags.codec import estimate_layouts
 from sihd_ros.bags.reader import GroundTruth, JointStates
 from sihd_ros.bags.writer import TYPESTORE, write_interleaved
-from sihd_ros.estimation import backward_difference, diop, Estimate
+from sihd_ros.estimation import backward_difference, diop
 from sihd_ros.estimator import WinchEstimator
 from sihd_ros.settings import EstimatorConfig
 
@@ -156,14 +156,11 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
         low, high = max(0, start - halo), min(n_rows, stop + halo)
         filled = fill_gaps(states.motor_angles[low:high] / config.gear_ratio)
         local = slice(start - low, stop - low)
-        reference = diop(filled, diop_step, options.diop_window, options.diop_degree,
-                         options.diop_at)
-        dio = Estimate(*(getattr(reference, n)[local] for n in
-                         ('position', 'velocity', 'acceleration')))
+        dio = diop(filled, diop_step, options.diop_window, options.diop_degree,
+                   options.diop_at).rows(local)
         bd_low = max(0, start - 2)
-        bd_all = backward_difference(filled[bd_low - low:local.stop], row_steps[bd_low:stop])
-        bd = Estimate(*(getattr(bd_all, n)[start - bd_low:] for n in
-                        ('position', 'velocity', 'acceleration')))
+        bd = backward_difference(filled[bd_low - low:local.stop],
+                                 row_steps[bd_low:stop]).rows(slice(start - bd_low, None))
         methods = {'sihd2': sihd, 'diop': dio, 'backward_difference': bd}
 
         window_rows = in_window[rows]
