@@ -16,7 +16,7 @@ import numpy as np
 
 from sihd_ros.estimation import Cascade, Estimate
 from sihd_ros.estimation import timing
-from sihd_ros.estimation.sample import estimate_sample
+from sihd_ros.estimation.sample import estimate_samples
 from sihd_ros.settings import EstimatorConfig
 
 #: Reasons a whole message is rejected.
@@ -104,10 +104,14 @@ class WinchEstimator:
         self.clock = timing.SampleClock(n, config.sample_period, config.max_gap)
         #: Per-joint counts of each timing status (J, len(STATUS_NAMES)).
         self.status_count = np.zeros((n, len(timing.STATUS_NAMES)), dtype=np.int64)
-        # stamps, present, steps, reset, status, angles, accepted, out of estimate_sample.
-        self._buffers = (np.zeros(1, np.int64), np.zeros((1, n), bool), np.zeros((1, n)),
-                         np.zeros((1, n), bool), np.zeros((1, n), np.int8), np.zeros((1, n)),
-                         np.zeros((1, n), bool), np.zeros((3, 1, n)))
+        # One-message buffers: stamp, angles, and the work arrays of estimate_samples
+        # (present, steps, reset, status, angles, accepted, position, velocity,
+        # acceleration).
+        self._stamp = np.zeros(1, np.int64)
+        self._angles = np.zeros((1, n))
+        self._buffers = (np.zeros((1, n), bool), np.zeros((1, n)), np.zeros((1, n), bool),
+                         np.zeros((1, n), np.int8), np.zeros((1, n)), np.zeros((1, n), bool),
+                         np.zeros((1, n)), np.zeros((1, n)), np.zeros((1, n)))
         #: Rejected messages and skipped samples, by reason.
         self.rejected: Counter[str] = Counter()
 
@@ -153,30 +157,32 @@ class WinchEstimator:
         Returns:
             The estimates, which samples were used and their timing status.
         """
-        angles = np.asarray(motor_angles, dtype=np.float64)
-        present = np.isfinite(angles)
-        steps, reset, status = self.clock.classify(stamps_ns, present)
-        accepted = present & (status != timing.NOT_ADVANCING)
-        output_angles = np.where(accepted, angles / self._config.gear_ratio, np.nan)
-        estimate = self.cascade.run(output_angles, steps, reset)
-        for code in np.unique(status):
-            self.status_count[:, code] += (status == code).sum(axis=0)
-        not_advancing = int((status == timing.NOT_ADVANCING).sum())
-        if not_advancing:
-            self.rejected[NOT_ADVANCING] += not_advancing
-        return Result(estimate, accepted, status)
+        angles = np.ascontiguousarray(motor_angles, dtype=np.float64)
+        shape = angles.shape
+        work = (np.empty(shape, bool), np.empty(shape), np.empty(shape, bool),
+                np.empty(shape, np.int8), np.empty(shape), np.empty(shape, bool),
+                np.empty(shape), np.empty(shape), np.empty(shape))
+        self._run(np.asarray(stamps_ns, dtype=np.int64), angles, work)
+        *_, status, _, accepted, position, velocity, acceleration = work
+        return Result(Estimate(position, velocity, acceleration), accepted, status)
 
     def process_one(self, stamp_ns: int, motor_angles: np.ndarray) -> Result:
-        """Estimate one message (the node's path): as :meth:`process` with T = 1."""
+        """Estimate one message (the node's path): :meth:`process` with T = 1, in buffers."""
+        self._stamp[0] = stamp_ns
+        self._angles[0] = motor_angles
+        self._run(self._stamp, self._angles, self._buffers)
+        *_, status, _, accepted, position, velocity, acceleration = self._buffers
+        return Result(Estimate(position.copy(), velocity.copy(), acceleration.copy()),
+                      accepted.copy(), status.copy())
+
+    def _run(self, stamps_ns: np.ndarray, motor_angles: np.ndarray, work: tuple) -> None:
         clock = self.clock
-        rejected = estimate_sample(
-            stamp_ns, np.asarray(motor_angles, dtype=np.float64), self._config.gear_ratio,
-            clock.last_ns, clock.has_last, clock.nominal_step, int(round(clock.max_gap * 1e9)),
-            *self.cascade.kernel_state(), self.status_count, *self._buffers)
+        rejected = estimate_samples(
+            stamps_ns, motor_angles, self._config.gear_ratio, clock.last_ns, clock.has_last,
+            clock.nominal_step, int(round(clock.max_gap * 1e9)), *self.cascade.kernel_state(),
+            self.status_count, *work)
         if rejected:
             self.rejected[NOT_ADVANCING] += rejected
-        *_, status, _, accepted, out = self._buffers
-        return Result(Estimate(*out.copy()), accepted.copy(), status.copy())
 
     @staticmethod
     def warm_up(config: EstimatorConfig) -> None:

@@ -28,7 +28,11 @@ def test_steps_resets_and_rejections_per_joint() -> None:
     ms = 1_000_000
     stamps = np.array([1000, 1001, 1001, 1003, 1100, 1050, 0]) * ms
     present = np.array([[1, 1], [1, 0], [1, 1], [1, 1], [1, 1], [1, 1], [1, 1]], dtype=bool)
-    steps, reset, status = clock.classify(stamps, present)
+    steps = np.empty(present.shape)
+    reset = np.empty(present.shape, dtype=bool)
+    status = np.empty(present.shape, dtype=np.int8)
+    timing.sample_steps(stamps, present, clock.last_ns, clock.has_last, clock.nominal_step,
+                        int(clock.max_gap * 1e9), steps, reset, status)
     s = timing
     assert status[:, 0].tolist() == [s.FIRST, s.ACCEPTED, s.NOT_ADVANCING, s.ACCEPTED,
                                      s.GAP_RESET, s.BACKWARDS_RESET, s.ZERO_STAMP]

@@ -86,7 +86,6 @@ class Cascade:
         # with arrays of the same types and allocates only its outputs.
         self._sample = np.empty((1, self.n_joints))
         self._steps = np.empty((1, self.n_joints))
-        self._reset = np.zeros((1, self.n_joints), dtype=bool)
         self._no_reset = np.zeros((1, self.n_joints), dtype=bool)
         #: Count of samples whose error was inside the first projector's
         #: domain (E = 1), per joint, for stage 1 and stage 2.
@@ -172,26 +171,23 @@ class Cascade:
             return Estimate(position[:, 0], velocity[:, 0], acceleration[:, 0])
         return Estimate(position, velocity, acceleration)
 
-    def step(self, y: ArrayLike, h: Optional[ArrayLike] = None,
-             reset: Optional[ArrayLike] = None) -> Estimate:
+    def step(self, y: ArrayLike, h: Optional[ArrayLike] = None) -> Estimate:
         """Process one sample of every joint (the lean path of the 1 kHz node).
 
         Args:
             y: Length-J angles (NaN skips a joint).
             h: Step since the previous sample: scalar or length-J.
-            reset: Optional length-J bool, re-initialise those joints here.
 
         Returns:
             Estimate of length-J arrays.
         """
         self._sample[0] = y
         self._steps[0] = self.h if h is None else h
-        self._reset[0] = False if reset is None else reset
-        used = self._steps[0, ~(self._pending | self._reset[0])]
+        used = self._steps[0, ~self._pending]
         if not (np.isfinite(used).all() and (used > 0).all()):
             raise ValueError(f'h = {h!r} must be positive and finite')
         out = np.empty((3, 1, self.n_joints))
-        run_cascade(self._sample, self._steps, self._reset, self._coefficients, self._state,
+        run_cascade(self._sample, self._steps, self._no_reset, self._coefficients, self._state,
                     self._pending, out[0], out[1], out[2], self.inside_count)
         return Estimate(out[0, 0], out[1, 0], out[2, 0])
 

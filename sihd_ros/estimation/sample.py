@@ -1,8 +1,9 @@
-"""One message through stamp timing and the cascade in a single compiled call.
+"""Messages through stamp timing and the cascade in one compiled call.
 
-The live node's per-message path: the same :func:`~sihd_ros.estimation.timing.sample_steps`
-and :func:`~sihd_ros.estimation.kernel.run_cascade` as the block path (hence the same
-numbers), without a dozen small numpy calls around them.
+The path of :class:`~sihd_ros.estimator.WinchEstimator` for a whole bag and
+for the node's single messages alike: :func:`~sihd_ros.estimation.timing.sample_steps`
+classifies the samples, then :func:`~sihd_ros.estimation.kernel.run_cascade`
+steps the estimators, with no numpy calls in between.
 """
 
 from __future__ import annotations
@@ -17,28 +18,49 @@ from sihd_ros.estimation.timing import NOT_ADVANCING, sample_steps
 
 
 @jit
-def estimate_sample(stamp_ns, motor_angles, gear_ratio, last_ns, has_last, nominal_step,
-                    max_gap_ns, coefficients, state, pending, inside_count, status_count,
-                    stamps, present, steps, reset, status, angles, accepted, out):
-    """Classify one message's samples, then step the cascade; returns rejected samples.
+def estimate_samples(stamps_ns, motor_angles, gear_ratio, last_ns, has_last, nominal_step,
+                     max_gap_ns, coefficients, state, pending, inside_count, status_count,
+                     present, steps, reset, status, angles, accepted, position, velocity,
+                     acceleration):
+    """Classify T messages' samples, then step the cascade; returns rejected samples.
 
-    Buffers (each with a leading dimension of 1 where the block kernels take T):
-    ``stamps`` (1,), ``present``, ``steps``, ``reset``, ``status``, ``angles``,
-    ``accepted`` (1, J) and ``out`` (3, 1, J): position, velocity, acceleration.
+    Args:
+        stamps_ns: (T,) int64 header stamps.
+        motor_angles: (T, J) motor-shaft angles, NaN where absent.
+        gear_ratio: Divides the motor angles.
+        last_ns: Timing state, see :func:`sample_steps`.
+        has_last: Timing state, see :func:`sample_steps`.
+        nominal_step: Step (s) for zero stamps.
+        max_gap_ns: Longest gap that does not reset.
+        coefficients: Cascade parameters, see :func:`run_cascade`.
+        state: Cascade state, updated.
+        pending: Joints waiting for their first input, updated.
+        inside_count: (J, 2) counts of E = 1 per stage, updated.
+        status_count: (J, n_status) counts, updated.
+        present: (T, J) work array.
+        steps: (T, J) work array.
+        reset: (T, J) work array.
+        status: (T, J) output, timing status of each sample.
+        angles: (T, J) work array.
+        accepted: (T, J) output, the sample was used.
+        position: (T, J) output, stage-1 z1.
+        velocity: (T, J) output, stage-1 z2.
+        acceleration: (T, J) output, stage-2 z2.
     """
-    n_joints = motor_angles.shape[0]
-    stamps[0] = stamp_ns
-    for j in range(n_joints):
-        present[0, j] = math.isfinite(motor_angles[j])
-    sample_steps(stamps, present, last_ns, has_last, nominal_step, max_gap_ns, steps, reset,
+    n_samples, n_joints = motor_angles.shape
+    for k in range(n_samples):
+        for j in range(n_joints):
+            present[k, j] = math.isfinite(motor_angles[k, j])
+    sample_steps(stamps_ns, present, last_ns, has_last, nominal_step, max_gap_ns, steps, reset,
                  status)
     rejected = 0
-    for j in range(n_joints):
-        code = status[0, j]
-        status_count[j, code] += 1
-        accepted[0, j] = present[0, j] and code != NOT_ADVANCING
-        angles[0, j] = motor_angles[j] / gear_ratio if accepted[0, j] else np.nan
-        rejected += code == NOT_ADVANCING
-    run_cascade(angles, steps, reset, coefficients, state, pending, out[0], out[1], out[2],
-                inside_count)
+    for k in range(n_samples):
+        for j in range(n_joints):
+            code = status[k, j]
+            status_count[j, code] += 1
+            accepted[k, j] = present[k, j] and code != NOT_ADVANCING
+            angles[k, j] = motor_angles[k, j] / gear_ratio if accepted[k, j] else np.nan
+            rejected += code == NOT_ADVANCING
+    run_cascade(angles, steps, reset, coefficients, state, pending, position, velocity,
+                acceleration, inside_count)
     return rejected

@@ -73,22 +73,10 @@ def sample_steps(stamps_ns, present, last_ns, has_last, nominal_step, max_gap_ns
 
 
 class SampleClock:
-    """Streaming state of :func:`sample_steps` for J joints."""
+    """Streaming state and settings of :func:`sample_steps` for J joints."""
 
     def __init__(self, n_joints: int, nominal_step: float, max_gap: float) -> None:
         self.nominal_step = float(nominal_step)
         self.max_gap = float(max_gap)
         self.last_ns = np.zeros(n_joints, dtype=np.int64)
         self.has_last = np.zeros(n_joints, dtype=bool)
-
-    def classify(self, stamps_ns: np.ndarray, present: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return (steps, reset, status), each (T, J), continuing the state."""
-        shape = present.shape
-        steps = np.empty(shape)
-        reset = np.empty(shape, dtype=bool)
-        status = np.empty(shape, dtype=np.int8)
-        sample_steps(np.asarray(stamps_ns, dtype=np.int64), present, self.last_ns,
-                     self.has_last, self.nominal_step, int(round(self.max_gap * 1e9)),
-                     steps, reset, status)
-        return steps, reset, status
