@@ -91,6 +91,7 @@ class Layout:
         """Length of one message in bytes."""
         return self.template.size
 
+    @cached_property
     def constant_mask(self) -> np.ndarray:
         """Boolean mask of the bytes that are the same in every message."""
         mask = np.ones(self.size, dtype=bool)
@@ -99,6 +100,37 @@ class Layout:
         for offset, count in self.arrays:
             mask[offset:offset + 8 * count] = False
         return mask
+
+    @cached_property
+    def _constant_runs(self) -> tuple[tuple[int, int, bytes], ...]:
+        edges = np.flatnonzero(np.diff(np.r_[0, self.constant_mask.astype(np.int8), 0]))
+        return tuple((int(a), int(b), self._template_bytes[a:b])
+                     for a, b in zip(edges[::2], edges[1::2]))
+
+    def matches(self, raw: bytes) -> bool:
+        """Whether one serialised message has this layout.
+
+        The counts and strings fix where a message ends: bytes past the layout
+        are padding (rclpy and some RMWs append a few), so longer ones match.
+        """
+        return len(raw) >= self.size and all(
+            raw[a:b] == part for a, b, part in self._constant_runs)
+
+    def match_block(self, raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
+        """Find the messages of this layout among ``raws``.
+
+        Returns:
+            A bool per message, and the (matched, size) uint8 array of those messages.
+        """
+        candidates = np.flatnonzero(np.fromiter((len(r) >= self.size for r in raws),
+                                                dtype=bool, count=len(raws)))
+        block = np.frombuffer(b''.join([raws[i][:self.size] for i in candidates]),
+                              dtype=np.uint8).reshape(-1, self.size)
+        mask = self.constant_mask
+        same = (block[:, mask] == self.template[mask]).all(axis=1)
+        matched = np.zeros(len(raws), dtype=bool)
+        matched[candidates[same]] = True
+        return matched, block[same]
 
     def encode(self, stamps_ns: np.ndarray, *arrays: np.ndarray) -> np.ndarray:
         """Build T messages: returns a (T, size) uint8 array, one message a row.

@@ -28,24 +28,10 @@ class _Known:
     """A learned layout and how its joints map onto the configured ones."""
 
     layout: Layout
-    mask: np.ndarray  # bytes that are the same in every such message
-    constant: tuple[tuple[int, int, bytes], ...]  # the same, as (start, end, bytes)
     known: np.ndarray  # which of the message's joints are configured
     columns: np.ndarray  # their configured column
     frame_id: str
     identity: bool  # exactly the configured joints, in configured order
-
-    def matches(self, raw: bytes) -> bool:
-        # The counts and strings fix where the message ends: bytes past the
-        # layout are padding (rclpy and some RMWs append a few).
-        return len(raw) >= self.layout.size and all(
-            raw[a:b] == part for a, b, part in self.constant)
-
-
-def _runs(mask: np.ndarray, template: bytes) -> tuple[tuple[int, int, bytes], ...]:
-    """Constant byte runs of a layout as (start, end, bytes)."""
-    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
-    return tuple((int(a), int(b), template[a:b]) for a, b in zip(edges[::2], edges[1::2]))
 
 
 class JointStateDecoder:
@@ -74,10 +60,8 @@ class JointStateDecoder:
         if (len(self.layouts) >= MAX_LAYOUTS or not self.learn_layouts or n == 0
                 or lengths[0] != n or len(set(names)) != n):
             return
-        layout = joint_state_layout(names, lengths, message.header.frame_id)
-        mask = layout.constant_mask()
         self.layouts.append(_Known(
-            layout, mask, _runs(mask, layout.template.tobytes()),
+            joint_state_layout(names, lengths, message.header.frame_id),
             np.array([name in self.index for name in names]),
             np.array([self.index.get(name, -1) for name in names]), message.header.frame_id,
             names == list(self.index)))
@@ -98,7 +82,7 @@ class JointStateDecoder:
     def decode_one(self, raw: bytes) -> Optional[tuple[int, np.ndarray, str]]:
         """Return (stamp ns, (J,) motor angles, frame id), or None if rejected."""
         for known in self.layouts:
-            if known.matches(raw):
+            if known.layout.matches(raw):
                 if not known.known.any():
                     self.rejected[NO_CONFIGURED_JOINT] += 1
                     return None
@@ -131,21 +115,15 @@ class JointStateDecoder:
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return (stamps, log_times, motor angles) of the messages kept, in order."""
         n = len(raws)
-        lengths = np.fromiter(map(len, raws), dtype=np.int64, count=n)
         stamps = np.zeros(n, dtype=np.int64)
         angles = np.full((n, len(self.index)), np.nan)
         keep = np.zeros(n, dtype=bool)
         done = np.zeros(n, dtype=bool)
         while not done.all():
             for known in self.layouts:
-                size = known.layout.size
-                candidates = np.flatnonzero(~done & (lengths >= size))
-                if candidates.size == 0:
-                    continue
-                block = np.frombuffer(b''.join([raws[i][:size] for i in candidates]),
-                                      dtype=np.uint8).reshape(-1, size)
-                match = (block[:, known.mask] == known.layout.template[known.mask]).all(axis=1)
-                rows = candidates[match]
+                candidates = np.flatnonzero(~done)
+                matched, block = known.layout.match_block([raws[i] for i in candidates])
+                rows = candidates[matched]
                 if rows.size == 0:
                     continue
                 done[rows] = True
@@ -153,7 +131,7 @@ class JointStateDecoder:
                     self.rejected[NO_CONFIGURED_JOINT] += rows.size
                     self.unknown += known.known.size * rows.size
                     continue
-                block_stamps, arrays = known.layout.decode(block[match])
+                block_stamps, arrays = known.layout.decode(block)
                 angles[rows] = self._place(known, arrays[0], angles[rows])
                 stamps[rows] = block_stamps
                 keep[rows] = True

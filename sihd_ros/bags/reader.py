@@ -153,12 +153,8 @@ def _decode_truth(raws: list[bytes], joint_names: Sequence[str]) -> Optional[Gro
     if not set(joint_names) <= set(names):
         return None
     layout = joint_trajectory_layout(names, first.header.frame_id)
-    lengths = np.fromiter(map(len, raws), dtype=np.int64, count=len(raws))
-    if not (lengths == layout.size).all():
-        return None
-    block = np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(-1, layout.size)
-    mask = layout.constant_mask()
-    if not (block[:, mask] == layout.template[mask]).all():
+    matched, block = layout.match_block(raws)
+    if not matched.all():
         return None
     stamps, (position, velocity, acceleration) = layout.decode(block)
     columns = [names.index(name) for name in joint_names]
