@@ -8,7 +8,7 @@ import pytest
 from sihd_ros.bags.reader import JointStates
 from sihd_ros.replay.methods import REQUIRED
 from sihd_ros.replay.pipeline import replay, ReplayOptions
-from sihd_ros.replay.report import build_report, estimate_lag
+from sihd_ros.replay.report import build_report, estimate_lag, lag_correlation
 from sihd_ros.settings import load_config
 
 
@@ -24,6 +24,44 @@ def test_lag_keeps_the_time_axis_through_nan_gaps() -> None:
     gappy[np.random.default_rng(4).random(t.size) < 0.75] = np.nan
     exact = np.sin(2 * (t - 0.100)) + np.sin(0.7 * (t - 0.100))
     assert estimate_lag(exact, gappy, 1e-3) == pytest.approx(0.100, abs=1e-3)
+
+
+
+def direct_correlation(estimate: np.ndarray, reference: np.ndarray, limit: int) -> np.ndarray:
+    """Overlap-normalised correlation at each shift, by direct sums over the overlap."""
+    n = estimate.size
+    values = np.full(2 * limit + 1, -np.inf)
+    for k, lag in enumerate(range(-limit, limit + 1)):
+        a = estimate[max(lag, 0):n + min(lag, 0)]
+        b = reference[max(-lag, 0):n - max(lag, 0)]
+        both = np.isfinite(a) & np.isfinite(b)
+        if both.sum() >= 16:
+            values[k] = (a[both] * b[both]).sum() / np.sqrt(
+                (a[both] ** 2).sum() * (b[both] ** 2).sum())
+    return values
+
+
+@pytest.mark.parametrize('gaps', [False, True])
+def test_lag_correlation_equals_direct_sums(gaps: bool) -> None:
+    """FFT sums (gap-free: running sums; short FFT sizes) equal the direct sums."""
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        n, limit = int(rng.integers(200, 1500)), int(rng.integers(5, 150))
+        t = np.arange(n) * 1e-2
+        # A growing amplitude: each shift's normalisation differs.
+        reference = (np.exp(4 * t / t[-1]) * np.sin(rng.uniform(0.5, 5) * t)
+                     + 0.3 * rng.standard_normal(n))
+        shift = int(rng.integers(-limit + 2, limit - 1))
+        estimate = np.roll(reference, shift) + 0.3 * rng.standard_normal(n)
+        if gaps:
+            estimate[rng.random(n) < 0.3] = np.nan
+            reference[rng.random(n) < 0.1] = np.nan
+        expected = direct_correlation(estimate, reference, limit)
+        np.testing.assert_allclose(lag_correlation(estimate, reference, limit), expected,
+                                   rtol=1e-9, atol=1e-12)
+        # The parabola moves the peak by less than a sample.
+        lag = estimate_lag(estimate, reference, 1e-2, max_lag=limit * 1e-2)
+        assert lag / 1e-2 == pytest.approx(np.argmax(expected) - limit, abs=0.5)
 
 
 def replayed_rows(stamps_ns: np.ndarray, angles: np.ndarray):
