@@ -26,7 +26,6 @@ def test_lag_keeps_the_time_axis_through_nan_gaps() -> None:
     assert estimate_lag(exact, gappy, 1e-3) == pytest.approx(0.100, abs=1e-3)
 
 
-
 def direct_correlation(estimate: np.ndarray, reference: np.ndarray, limit: int) -> np.ndarray:
     """Overlap-normalised correlation at each shift, by direct sums over the overlap."""
     n = estimate.size
