@@ -35,6 +35,18 @@ def mcap_files(path: Path) -> list[Path]:
     return [path] if path.suffix == '.mcap' and path.is_file() else []
 
 
+def _runs_past_the_end(file: Path, start: int, size: int) -> bool:
+    """Whether the record at ``start`` (opcode, uint64 length, body) ends past ``size``.
+
+    A cut inside a record's own fields makes the mcap library fail on a short
+    read of whatever field it reached, not always with ``EndOfFile``.
+    """
+    with file.open('rb') as stream:
+        stream.seek(start)
+        head = stream.read(9)
+    return len(head) < 9 or start + 9 + struct.unpack('<Q', head[1:])[0] > size
+
+
 @dataclass
 class Recovery:
     """Reads the complete messages of damaged MCAP files and says what it found.
@@ -115,7 +127,7 @@ class Recovery:
     def _where(file: Path, start: int, size: int, error: Exception) -> str:
         if start >= size:
             return f'{file.name} ends at byte {size} without its summary and footer'
-        if isinstance(error, EndOfFile):
+        if isinstance(error, EndOfFile) or _runs_past_the_end(file, start, size):
             return (f'{file.name} ends at byte {size} inside a record that starts at byte '
                     f'{start} (recording cut there)')
         reason = f'{type(error).__name__}: {error}' if str(error) else type(error).__name__

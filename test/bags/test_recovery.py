@@ -63,6 +63,19 @@ def test_a_killed_recorder_leaves_every_complete_chunk_readable(sound_bag, tmp_p
     assert f'up to {seconds:.6g} s after its first' in summary
 
 
+# Cuts inside the chunk record's own fields: opcode/length, start/end times, sizes, CRC.
+@pytest.mark.parametrize('into', [1, 5, 9, 13, 21, 30, 37, 45])
+def test_a_cut_inside_a_record_header_is_said_to_be_a_cut(sound_bag, tmp_path, into) -> None:
+    path, stamps, _, chunks = sound_bag
+    cut = chunks[2].chunk_start_offset + into
+    damaged = damaged_copy(path, tmp_path, lambda data: data[:cut])
+    states, _ = read_bag(damaged, '/joint_states', NAMES)
+    complete = in_chunk(stamps, chunks[0]) | in_chunk(stamps, chunks[1])
+    np.testing.assert_array_equal(states.stamps_ns, stamps[complete])
+    assert f'ends at byte {cut} inside a record that starts at byte ' \
+        f'{chunks[2].chunk_start_offset}' in states.recovered.summary('/joint_states')
+
+
 def test_a_corrupt_chunk_in_the_middle_is_skipped(sound_bag, tmp_path) -> None:
     path, stamps, positions, chunks = sound_bag
     start = chunks[1].chunk_start_offset
