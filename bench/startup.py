@@ -4,8 +4,10 @@ Targets (issue #10): importing ``sihd_ros.node`` <= 0.4 s; the first estimate
 <= 1.0 s after ``sihd_node`` starts, with numba's cache warm; ``--help`` of
 ``sihd_node`` and ``sihd_play`` <= 0.3 s. Each figure is the median of a few
 runs in this one run; the cold-cache run (an empty NUMBA_CACHE_DIR) shows what
-the cache saves.
-"""
+the cache saves. The first estimate also waits for DDS discovery, which the
+node does not control: each run prints when both matches were seen here, and a
+bare rclpy subscriber process shows discovery alone (Fast DDS on loopback
+matches in about 0.4 s, or at a later announcement, seconds on)."""
 
 from __future__ import annotations
 
@@ -20,6 +22,10 @@ from bench.node import Source, start_node, stop_node
 import numpy as np
 
 RUNS = 5
+#: The first estimate waits on DDS discovery, which is bimodal here: more runs.
+FIRST_ESTIMATE_RUNS = 11
+#: Discovery slower than this missed its first round (Fast DDS announces every 3 s).
+DISCOVERY_SLOW = 1.0
 BIN = Path(sys.executable).parent
 
 
@@ -42,16 +48,19 @@ def help_seconds(command: str) -> float:
     return float(np.median(times))
 
 
-def first_estimate_seconds(source: Source, env: dict) -> tuple[float, float]:
-    """Seconds from starting ``sihd_node`` to it being ready, and to its first estimate.
+def first_estimate_seconds(source: Source, env: dict) -> tuple[float, float, float]:
+    """Seconds from starting ``sihd_node`` to it being ready, to the match, to its first estimate.
 
-    Ready: the node's start-up log line (imports, rclpy, kernels loaded). This
-    process publishes at 1 kHz throughout, as a robot would; estimates of
-    samples stamped before the start (a previous node's) do not count.
+    Ready: the node's start-up log line (imports, rclpy, kernels loaded).
+    Match: this process sees the node's subscription and its estimates
+    publisher (DDS discovery, whose time the node does not set). This process
+    publishes at 1 kHz throughout, as a robot would; estimates of samples
+    stamped before the start (a previous node's) do not count.
     """
     started_ns = time.time_ns()
     start = time.monotonic()
     node = start_node(env=env, stderr=subprocess.PIPE)
+    matched = None
 
     def estimated() -> bool:
         return any(stamp >= started_ns for stamp, *_ in source.recorder.messages)
@@ -60,7 +69,10 @@ def first_estimate_seconds(source: Source, env: dict) -> tuple[float, float]:
         deadline = start + 30.0
         while not estimated() and time.monotonic() < deadline:
             source.publish(0.002)
-        arrival = time.monotonic()
+            if matched is None and (source.publisher.get_subscription_count() > 0
+                                    and source.recorder.subscription.get_publisher_count() > 0):
+                matched = time.monotonic() - start
+        arrival = time.monotonic() - start
     finally:
         stop_node(node)
         # Until the graph forgets this node: the next run starts on a graph without it.
@@ -69,7 +81,7 @@ def first_estimate_seconds(source: Source, env: dict) -> tuple[float, float]:
         raise RuntimeError('no estimate within 30 s of starting sihd_node')
     log = node.stderr.read()
     ready = float(log.split('[INFO] [', 1)[1].split(']', 1)[0]) - started_ns * 1e-9
-    return ready, arrival - start
+    return ready, arrival if matched is None else matched, arrival
 
 
 def bare_discovery_seconds(source: Source) -> float:
@@ -109,16 +121,24 @@ def main() -> None:
     try:
         first_estimate_seconds(source, dict(os.environ))  # fills the cache if it is cold
         warm = np.array([first_estimate_seconds(source, dict(os.environ))
-                         for _ in range(RUNS)])
+                         for _ in range(FIRST_ESTIMATE_RUNS)])
         with tempfile.TemporaryDirectory() as cache:
             cold = first_estimate_seconds(source, {**os.environ, 'NUMBA_CACHE_DIR': cache})
-        bare = [bare_discovery_seconds(source) for _ in range(RUNS)]
+        bare = np.array([bare_discovery_seconds(source) for _ in range(FIRST_ESTIMATE_RUNS)])
     finally:
         source.close()
+    ready, matched, first = warm.T
+    runs = FIRST_ESTIMATE_RUNS
     print(f'sihd_node ready (imports, rclpy, kernels from the warm numba cache): median '
-          f'{np.median(warm[:, 0]):.2f} s of {RUNS}; cold cache (compiling): {cold[0]:.2f} s')
-    print(f'first estimate after sihd_node starts, warm cache: median '
-          f'{np.median(warm[:, 1]):.2f} s of {RUNS} (target <= 1.0); each: '
-          f'{", ".join(f"{t:.2f}" for t in warm[:, 1])} s; cold cache: {cold[1]:.2f} s')
+          f'{np.median(ready):.2f} s, max {ready.max():.2f} s of {runs}; cold cache '
+          f'(compiling): {cold[0]:.2f} s')
+    print(f'first estimate after sihd_node starts, warm cache: median {np.median(first):.2f} s '
+          f'of {runs} (target <= 1.0), {(first <= 1.0).sum()} of {runs} within 1.0 s; each: '
+          f'{", ".join(f"{t:.2f}" for t in first)} s; cold cache: {cold[2]:.2f} s')
+    print(f'  of which DDS discovery (start to both matches seen here): each '
+          f'{", ".join(f"{t:.2f}" for t in matched)} s; first estimate after the later of '
+          f'ready and match: max {np.max(first - np.maximum(ready, matched)):.2f} s')
+    slow = DISCOVERY_SLOW
     print(f'DDS discovery alone (a bare rclpy subscriber process to its match): median '
-          f'{np.median(bare):.2f} s; each: {", ".join(f"{t:.2f}" for t in bare)} s')
+          f'{np.median(bare):.2f} s, {(bare > slow).sum()} of {runs} over {slow:g} s; each: '
+          f'{", ".join(f"{t:.2f}" for t in bare)} s')

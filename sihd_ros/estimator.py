@@ -197,7 +197,9 @@ class WinchEstimator:
         """Compile (or load from numba's cache) the kernels of the one-message path.
 
         The node calls this before it spins (while DDS discovery runs), so that
-        the first samples do not wait for the JIT while the input queue overflows.
+        the first samples do not wait for the JIT while the input queue overflows;
+        the replay, in a thread while it reads the bag (block and one-message paths
+        share the kernels and their signatures).
         """
         scratch = WinchEstimator(config)
         for k in range(3):

@@ -161,9 +161,9 @@ class McapWriter:
         profile: Header profile (``ros2`` for rosbag2).
         library: Header library string.
         chunk_size: Uncompressed bytes per chunk, about.
-        level: zstd compression level. The default, -1, compresses estimates
-            (mostly float mantissas) about 1.5x faster than level 1 for files
-            about 4 % larger.
+        level: zstd compression level. The default, -7, compresses estimates
+            (mostly float mantissas) about 2x faster than level -1 for files
+            about 6 % larger (10-minute replay: 516 against 487 MB).
         threads: Compression threads.
     """
 
@@ -171,7 +171,7 @@ class McapWriter:
     profile: str = 'ros2'
     library: str = 'sihd_ros'
     chunk_size: int = 1 << 20
-    level: int = -1
+    level: int = -7
     threads: int = 2
     schemas: list[tuple[str, str, bytes]] = field(default_factory=list)
     channels: list[_Channel] = field(default_factory=list)

@@ -95,8 +95,11 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
 
 def run(args: argparse.Namespace) -> Path:
     """Replay ``args.bag`` and write every output; returns the output directory."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from sihd_ros.bags.selection import read_joint_states, setting_overrides
     from sihd_ros.bags.writer import atomic_output, bag_writer
+    from sihd_ros.estimator import WinchEstimator
     from sihd_ros.progress import progress_bar
     from sihd_ros.replay.pipeline import replay, ReplayOptions
     from sihd_ros.replay.report import build_report, markdown, table_1
@@ -126,11 +129,15 @@ def run(args: argparse.Namespace) -> Path:
                             args.diop_degree, args.diop_at, args.diop_span, methods,
                             load_kalman(args.params) if args.params else None)
     out = args.out or default_output(args.bag)
-    with atomic_output(out, args.force) as staging:
+    with atomic_output(out, args.force) as staging, ThreadPoolExecutor(1) as beside:
         staging.mkdir()
+        # numba loads the kernels from its cache (most of it setting itself up, in
+        # good part without the GIL) while this thread reads the bag.
+        kernels = beside.submit(WinchEstimator.warm_up, config)
         with progress_bar('reading', unit='msg') as advance:
             selection = read_joint_states(args.bag, args.topic, config, args.joints,
                                           GROUND_TRUTH, advance)
+        kernels.result()
         for note in selection.notes:
             print(f'sihd_replay: {note}', file=sys.stderr)
         config, states, truth = selection.config, selection.states, selection.truth

@@ -7,7 +7,7 @@ does not grow with three methods × three outputs.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from io import StringIO
 from typing import Callable, Optional, TextIO
@@ -194,11 +194,12 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
     del steps  # a whole recording long: not held through the loop
 
     connections = _connections(writer) if writer is not None else None
-    # Diop's FFTs run in a thread beside the compiled cascade (both release the GIL).
+    # Diop's FFTs run in a thread a block ahead of the compiled cascade, the
+    # encoding and the writing here (FFTs and the cascade release the GIL).
     beside = ThreadPoolExecutor(1, thread_name_prefix='diop')
-    for start in range(0, n_rows, BLOCK_ROWS):
-        stop = min(n_rows, start + BLOCK_ROWS)
-        rows = slice(start, stop)
+
+    def diop_block(start: int, stop: int) -> tuple[Future, np.ndarray, int]:
+        """Start Diop over rows [start, stop) and their halo: future, filled angles, low."""
         if sampling.uniform:
             low, high = max(0, start - window), min(n_rows, stop + window)
         else:  # the halo is a time span: rows may be denser than the median step
@@ -206,16 +207,23 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
             low = int(np.searchsorted(clock, clock[start] - reach, 'left'))
             high = int(np.searchsorted(clock, clock[stop - 1] + reach, 'right'))
         filled = fill_gaps(states.motor_angles[low:high] / config.gear_ratio)
-        local = slice(start - low, stop - low)
         if sampling.uniform:
-            diop_block = beside.submit(diop, filled, diop_step, window, options.diop_degree,
-                                       options.diop_at)
-        else:
-            diop_block = beside.submit(_diop_uneven, seconds[low:high], filled,
-                                       increasing[low:high], diop_step, window, options)
+            return beside.submit(diop, filled, diop_step, window, options.diop_degree,
+                                 options.diop_at), filled, low
+        return beside.submit(_diop_uneven, seconds[low:high], filled, increasing[low:high],
+                             diop_step, window, options), filled, low
+
+    ahead = diop_block(0, min(n_rows, BLOCK_ROWS)) if n_rows else None
+    for start in range(0, n_rows, BLOCK_ROWS):
+        stop = min(n_rows, start + BLOCK_ROWS)
+        rows = slice(start, stop)
+        diop_future, filled, low = ahead
+        if stop < n_rows:
+            ahead = diop_block(stop, min(n_rows, stop + BLOCK_ROWS))
+        local = slice(start - low, stop - low)
         result = estimator.process(stamps[rows], states.motor_angles[rows])
         sihd = result.estimate
-        dio = diop_block.result().rows(local)
+        dio = diop_future.result().rows(local)
         bd_low = max(0, start - 2)
         bd = backward_difference(filled[bd_low - low:local.stop],
                                  row_steps[bd_low:stop]).rows(slice(start - bd_low, None))

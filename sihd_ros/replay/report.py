@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Optional, Sequence
 
 import numpy as np
@@ -196,10 +197,16 @@ def build_report(states: JointStates, data: ReplayData, config: EstimatorConfig,
     shares = inside_shares(estimator.cascade.inside_count, estimator.status_count[
         :, [timing.ACCEPTED, timing.ZERO_STAMP]].sum(axis=1))
     undefined_lags = []
+    sihd2 = {key: data.series(f'sihd2.{key}') for key in QUANTITIES}
+    diop = {key: data.series(f'diop.{key}') for key in QUANTITIES}
+    pairs = [(key, j) for j in range(len(config.joint_names)) for key in QUANTITIES]
+    with ThreadPoolExecutor(2) as pool:  # numpy's FFTs release the GIL
+        lags = dict(zip(pairs, pool.map(lambda pair: estimate_lag(
+            sihd2[pair[0]][:, pair[1]], diop[pair[0]][:, pair[1]], lag_step), pairs)))
     for j, name in enumerate(config.joint_names):
         entry: dict[str, Any] = {'sigma': {}, 'sihd2_vs_diop': {}, 'inside_first_domain': {
             f'stage_{stage + 1}': json_number(shares[j, stage]) for stage in (0, 1)}}
-        speed = np.abs(data.series('diop.velocity')[:, j])
+        speed = np.abs(diop['velocity'][:, j])
         speed = speed[np.isfinite(speed)]
         at_rest = bool(speed.size and speed.max() < REST_SPEED)
         for key in QUANTITIES:
@@ -210,10 +217,8 @@ def build_report(states: JointStates, data: ReplayData, config: EstimatorConfig,
                 entry['sigma'][key][method] = json_number(np.std(values)) if values.size > 1 \
                     else None
             sums = data.agreement[key]
-            estimate = data.series(f'sihd2.{key}')[:, j]
-            reference = data.series(f'diop.{key}')[:, j]
-            lag = estimate_lag(estimate, reference, lag_step)
-            caveat = lag_caveat(estimate, reference, lag, lag_step, at_rest)
+            lag = lags[(key, j)]
+            caveat = lag_caveat(sihd2[key][:, j], diop[key][:, j], lag, lag_step, at_rest)
             if caveat is not None:
                 undefined_lags.append(f'{name} {key} ({caveat})')
             entry['sihd2_vs_diop'][key] = {
