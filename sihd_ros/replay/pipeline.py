@@ -186,9 +186,10 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
     data.truth_every = max(1, -(-truth_rows.size // DECIMATED_ROWS))
     in_window = (seconds >= sigma[0]) & (seconds <= sigma[1])
     # Uneven steps: Diop on the real time axis, over rows whose stamps increase
-    # (after a stamp going back, until the stamps pass the earlier ones).
-    clock = np.maximum.accumulate(seconds)
-    increasing = np.r_[True, clock[1:] > clock[:-1]] if n_rows else np.zeros(0, bool)
+    # (after a stamp going back, until the stamps pass the earlier ones). Each is
+    # a recording long: not made for uniform stamps, which do not use them.
+    clock = None if sampling.uniform else np.maximum.accumulate(seconds)
+    increasing = None if clock is None else np.r_[True, clock[1:] > clock[:-1]]
     # Backward difference on row stamps (Matlab diff); non-advancing stamps give NaN.
     row_steps = np.r_[diop_step, np.where(steps > 0, steps, np.nan)]
     del steps  # a whole recording long: not held through the loop
@@ -256,8 +257,9 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
         kept = kept[kept % data.every == 0] - start
         data.keep('seconds', seconds[rows][kept])
         data.keep('angle', filled[local][kept])
+        data.keep('sihd2.position', sihd.position[kept])  # the others' are not shown
         for method, estimate in methods.items():
-            for key in ('position',) + QUANTITIES:
+            for key in QUANTITIES:
                 data.keep(f'{method}.{key}', getattr(estimate, key)[kept])
         if writer is not None:
             data.messages_written += _write_block(
