@@ -2,15 +2,18 @@
 
 Targets (issue #10): importing ``sihd_ros.node`` <= 0.4 s; the first estimate
 <= 1.0 s after ``sihd_node`` starts, with numba's cache warm; ``--help`` of
-``sihd_node`` and ``sihd_play`` <= 0.3 s. Each figure is the median of a few
-runs in this one run; the cold-cache run (an empty NUMBA_CACHE_DIR) shows what
-the cache saves. The first estimate also waits for DDS discovery, which the
-node does not control: each run prints when both matches were seen here, and a
-bare rclpy subscriber process shows discovery alone (Fast DDS on loopback
-matches in about 0.4 s, or at a later announcement, seconds on)."""
+``sihd_node`` and ``sihd_play`` <= 0.3 s. Figures are medians of a few runs in
+this one run; the cold-cache run (an empty NUMBA_CACHE_DIR) shows what the
+cache saves. The first estimate also waits for DDS discovery, which the node
+does not control. Two cases: the node starting beside a running robot-side
+process (each run a fresh one: the target), and the node restarted against
+one long-lived participant, where Fast DDS sometimes matches only at that
+participant's next announcement; a bare rclpy subscriber shows the same.
+"""
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 import subprocess
@@ -18,7 +21,7 @@ import sys
 import tempfile
 import time
 
-from bench.node import Source, start_node, stop_node
+from bench.node import ROOT, Source, start_node, stop_node
 import numpy as np
 
 RUNS = 5
@@ -107,6 +110,34 @@ def bare_discovery_seconds(source: Source) -> float:
         source.spin_until(lambda: source.publisher.get_subscription_count() == before, 30.0)
 
 
+def fresh_start(cache: str = '') -> None:
+    """Print ready, match and first-estimate seconds of one start on a fresh graph.
+
+    Run as its own process: its robot-side participant has never seen a
+    ``sihd_node`` (as when a robot's driver runs and the node starts).
+    ``cache``: a NUMBA_CACHE_DIR for the node (default: the usual one).
+    """
+    env = {**os.environ, 'NUMBA_CACHE_DIR': cache} if cache else dict(os.environ)
+    source = Source('bench_startup_fresh')
+    try:
+        print(json.dumps(first_estimate_seconds(source, env)))
+    finally:
+        source.close()
+
+
+def fresh_starts(runs: int, cache: str = '') -> np.ndarray:
+    """Return (runs, 3) ready, match and first-estimate seconds, each run a fresh process."""
+    code = f'from bench.startup import fresh_start; fresh_start({cache!r})'
+    return np.array([json.loads(subprocess.run(
+        [sys.executable, '-c', code], cwd=ROOT, capture_output=True, text=True,
+        check=True).stdout) for _ in range(runs)])
+
+
+def each(values: np.ndarray) -> str:
+    """Format each figure of a run series, for the report lines."""
+    return ', '.join(f'{v:.2f}' for v in values)
+
+
 def main() -> None:
     """Print the start-up figures."""
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -117,28 +148,35 @@ def main() -> None:
     for command in ('sihd_node', 'sihd_play'):
         print(f'{command} --help: {help_seconds(command):.2f} s (target <= 0.3, rclpy not '
               f'imported); median of {RUNS}')
+    runs = FIRST_ESTIMATE_RUNS
+    fresh_starts(1)  # fills numba's cache if it is cold
+    ready, matched, first = fresh_starts(runs).T
+    with tempfile.TemporaryDirectory() as cache:
+        cold = fresh_starts(1, cache)[0]
+    print(f'sihd_node start, robot side already running (a fresh process each run), warm '
+          f'numba cache, {runs} runs:')
+    print(f'  ready (imports, rclpy, kernels loaded): median {np.median(ready):.2f} s, max '
+          f'{ready.max():.2f} s; cold cache (compiling): {cold[0]:.2f} s')
+    print(f'  first estimate: median {np.median(first):.2f} s (target <= 1.0), '
+          f'{(first <= 1.0).sum()} of {runs} within 1.0 s; each: {each(first)} s; cold '
+          f'cache: {cold[2]:.2f} s')
+    print(f'  DDS matches seen from the robot side: each {each(matched)} s')
     source = Source('bench_startup')
     try:
-        first_estimate_seconds(source, dict(os.environ))  # fills the cache if it is cold
-        warm = np.array([first_estimate_seconds(source, dict(os.environ))
-                         for _ in range(FIRST_ESTIMATE_RUNS)])
-        with tempfile.TemporaryDirectory() as cache:
-            cold = first_estimate_seconds(source, {**os.environ, 'NUMBA_CACHE_DIR': cache})
-        bare = np.array([bare_discovery_seconds(source) for _ in range(FIRST_ESTIMATE_RUNS)])
+        first_estimate_seconds(source, dict(os.environ))
+        restarts = np.array([first_estimate_seconds(source, dict(os.environ))
+                             for _ in range(runs)])
+        bare = np.array([bare_discovery_seconds(source) for _ in range(runs)])
     finally:
         source.close()
-    ready, matched, first = warm.T
-    runs = FIRST_ESTIMATE_RUNS
-    print(f'sihd_node ready (imports, rclpy, kernels from the warm numba cache): median '
-          f'{np.median(ready):.2f} s, max {ready.max():.2f} s of {runs}; cold cache '
-          f'(compiling): {cold[0]:.2f} s')
-    print(f'first estimate after sihd_node starts, warm cache: median {np.median(first):.2f} s '
-          f'of {runs} (target <= 1.0), {(first <= 1.0).sum()} of {runs} within 1.0 s; each: '
-          f'{", ".join(f"{t:.2f}" for t in first)} s; cold cache: {cold[2]:.2f} s')
-    print(f'  of which DDS discovery (start to both matches seen here): each '
-          f'{", ".join(f"{t:.2f}" for t in matched)} s; first estimate after the later of '
-          f'ready and match: max {np.max(first - np.maximum(ready, matched)):.2f} s')
+    _, matched, first = restarts.T
     slow = DISCOVERY_SLOW
-    print(f'DDS discovery alone (a bare rclpy subscriber process to its match): median '
-          f'{np.median(bare):.2f} s, {(bare > slow).sum()} of {runs} over {slow:g} s; each: '
-          f'{", ".join(f"{t:.2f}" for t in bare)} s')
+    print(f'sihd_node restarted against a robot-side participant that saw the previous one, '
+          f'{runs} runs:')
+    print(f'  first estimate: median {np.median(first):.2f} s, {(first <= 1.0).sum()} of '
+          f'{runs} within 1.0 s; each: {each(first)} s')
+    print(f'  DDS matches: each {each(matched)} s; a bare rclpy subscriber process restarted '
+          f'the same way: {(bare > slow).sum()} of {runs} over {slow:g} s; each: {each(bare)} s')
+    if (matched > slow).any():
+        print(f'  note: {(matched > slow).sum()} restart(s) matched only after {slow:g} s: DDS '
+              'discovery, not the node (see the bare subscriber); README, "Start-up".')

@@ -31,7 +31,8 @@ NODE_STATES = '/sihd_node/joint_states'
 NODE_ESTIMATES = '/sihd_node/joint_estimates'
 DIOP_ESTIMATES = '/diop/joint_estimates'
 BD_ESTIMATES = '/backward_difference/joint_estimates'
-BLOCK_ROWS = 60_000
+#: Rows a block: the estimates and output records of three blocks are in memory at once.
+BLOCK_ROWS = 30_000
 #: Bytes of output messages encoded at a time (fits in a core's L2 cache).
 ENCODE_BYTES = 1 << 18
 #: Rows kept for plots and the lag estimate, at most, per joint.
@@ -110,6 +111,13 @@ class ReplayData:
     kalman: Optional[KalmanParams] = None
 
     def keep(self, name: str, values: np.ndarray) -> None:
+        """Keep decimated rows of a series: (T, J) ones in float32, to halve the memory.
+
+        Seven significant digits are plenty for the figures and the lag; times
+        (1-D) stay float64.
+        """
+        if values.ndim == 2 and values.dtype == np.float64:
+            values = values.astype(np.float32)
         self.decimated.setdefault(name, []).append(values)
 
     def series(self, name: str) -> np.ndarray:
@@ -195,9 +203,12 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
     del steps  # a whole recording long: not held through the loop
 
     connections = _connections(writer) if writer is not None else None
-    # Diop's FFTs run in a thread a block ahead of the compiled cascade, the
-    # encoding and the writing here (FFTs and the cascade release the GIL).
+    # Three stages a block apart: Diop's FFTs one block ahead in a thread, the
+    # cascade and the sums here, the encoding and writing one block behind in
+    # another thread (FFTs, the cascade, numpy copies and zstd release the GIL).
     beside = ThreadPoolExecutor(1, thread_name_prefix='diop')
+    output = ThreadPoolExecutor(1, thread_name_prefix='output')
+    written: Optional[Future] = None
 
     def diop_block(start: int, stop: int) -> tuple[Future, np.ndarray, int]:
         """Start Diop over rows [start, stop) and their halo: future, filled angles, low."""
@@ -214,62 +225,69 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
         return beside.submit(_diop_uneven, seconds[low:high], filled, increasing[low:high],
                              diop_step, window, options), filled, low
 
-    ahead = diop_block(0, min(n_rows, BLOCK_ROWS)) if n_rows else None
-    for start in range(0, n_rows, BLOCK_ROWS):
-        stop = min(n_rows, start + BLOCK_ROWS)
-        rows = slice(start, stop)
-        diop_future, filled, low = ahead
-        if stop < n_rows:
-            ahead = diop_block(stop, min(n_rows, stop + BLOCK_ROWS))
-        local = slice(start - low, stop - low)
-        result = estimator.process(stamps[rows], states.motor_angles[rows])
-        sihd = result.estimate
-        dio = diop_future.result().rows(local)
-        bd_low = max(0, start - 2)
-        bd = backward_difference(filled[bd_low - low:local.stop],
-                                 row_steps[bd_low:stop]).rows(slice(start - bd_low, None))
-        methods = {'sihd2': sihd, 'diop': dio, 'backward_difference': bd}
-        if 'kalman' in data.methods:
-            # The node's samples, steps and resets, as the estimator classified them.
-            angles = np.where(result.accepted, states.motor_angles[rows] / config.gear_ratio,
-                              np.nan)
-            methods['kalman'] = kalman_filter.run(angles, result.steps, result.reset)
+    try:
+        ahead = diop_block(0, min(n_rows, BLOCK_ROWS)) if n_rows else None
+        for start in range(0, n_rows, BLOCK_ROWS):
+            stop = min(n_rows, start + BLOCK_ROWS)
+            rows = slice(start, stop)
+            diop_future, filled, low = ahead
+            if stop < n_rows:
+                ahead = diop_block(stop, min(n_rows, stop + BLOCK_ROWS))
+            local = slice(start - low, stop - low)
+            result = estimator.process(stamps[rows], states.motor_angles[rows])
+            sihd = result.estimate
+            dio = diop_future.result().rows(local)
+            bd_low = max(0, start - 2)
+            bd = backward_difference(filled[bd_low - low:local.stop],
+                                     row_steps[bd_low:stop]).rows(slice(start - bd_low, None))
+            methods = {'sihd2': sihd, 'diop': dio, 'backward_difference': bd}
+            if 'kalman' in data.methods:
+                # The node's samples, steps and resets, as the estimator classified them.
+                angles = np.where(result.accepted, states.motor_angles[rows] / config.gear_ratio,
+                                  np.nan)
+                methods['kalman'] = kalman_filter.run(angles, result.steps, result.reset)
 
-        window_rows = in_window[rows]
-        for method, estimate in methods.items():
+            window_rows = in_window[rows]
+            for method, estimate in methods.items():
+                for key in QUANTITIES:
+                    data.window_values.setdefault((key, method), []).append(
+                        getattr(estimate, key)[window_rows])
             for key in QUANTITIES:
-                data.window_values.setdefault((key, method), []).append(
-                    getattr(estimate, key)[window_rows])
-        for key in QUANTITIES:
-            data.agreement[key].add(getattr(sihd, key) - getattr(dio, key))
-        if truth is not None:
-            chosen = np.flatnonzero((truth_rows >= start) & (truth_rows < stop))
-            local_rows = truth_rows[chosen] - start
-            shown = chosen % data.truth_every == 0
-            data.keep('truth.seconds', seconds[truth_rows[chosen[shown]]])
-            for key in QUANTITIES:
-                exact = getattr(truth, key)[chosen]
-                for method, estimate in methods.items():
-                    error = getattr(estimate, key)[local_rows] - exact
-                    data.truth_error[(key, method)].add(error)
-                    data.keep(f'error.{method}.{key}', error[shown])
-        kept = np.arange(start, stop)
-        kept = kept[kept % data.every == 0] - start
-        data.keep('seconds', seconds[rows][kept])
-        data.keep('angle', filled[local][kept])
-        data.keep('sihd2.position', sihd.position[kept])  # the others' are not shown
-        for method, estimate in methods.items():
-            for key in QUANTITIES:
-                data.keep(f'{method}.{key}', getattr(estimate, key)[kept])
-        if writer is not None:
-            data.messages_written += _write_block(
-                writer, connections, stamps[rows], states.log_times_ns[rows], result.accepted,
-                names, sihd, dio, bd)
-        if csv is not None:
-            _write_csv(csv, stamps[rows], sihd, dio, bd, names, header=start == 0)
-        if progress is not None:
-            progress(stop - start)
-    beside.shutdown()
+                data.agreement[key].add(getattr(sihd, key) - getattr(dio, key))
+            if truth is not None:
+                chosen = np.flatnonzero((truth_rows >= start) & (truth_rows < stop))
+                local_rows = truth_rows[chosen] - start
+                shown = chosen % data.truth_every == 0
+                data.keep('truth.seconds', seconds[truth_rows[chosen[shown]]])
+                for key in QUANTITIES:
+                    exact = getattr(truth, key)[chosen]
+                    for method, estimate in methods.items():
+                        error = getattr(estimate, key)[local_rows] - exact
+                        data.truth_error[(key, method)].add(error)
+                        data.keep(f'error.{method}.{key}', error[shown])
+            kept = np.arange(start, stop)
+            kept = kept[kept % data.every == 0] - start
+            data.keep('seconds', seconds[rows][kept])
+            data.keep('angle', filled[local][kept])
+            data.keep('sihd2.position', sihd.position[kept])  # the others' are not shown
+            for method, estimate in methods.items():
+                for key in QUANTITIES:
+                    data.keep(f'{method}.{key}', getattr(estimate, key)[kept])
+            if writer is not None:
+                if written is not None:
+                    data.messages_written += written.result()
+                written = output.submit(_write_block, writer, connections, stamps[rows],
+                                        states.log_times_ns[rows], result.accepted, names, sihd,
+                                        dio, bd)
+            if csv is not None:
+                _write_csv(csv, stamps[rows], sihd, dio, bd, names, header=start == 0)
+            if progress is not None:
+                progress(stop - start)
+        if written is not None:
+            data.messages_written += written.result()
+    finally:
+        beside.shutdown()
+        output.shutdown()
     return data
 
 

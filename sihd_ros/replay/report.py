@@ -81,6 +81,7 @@ def lag_correlation(estimate: np.ndarray, reference: np.ndarray,
     the gaps. -inf where a shift has fewer than ``MIN_OVERLAP`` common samples or
     no energy; None when the series have no common non-zero samples.
     """
+    estimate, reference = (np.asarray(x, dtype=float) for x in (estimate, reference))
     has_a, has_b = np.isfinite(estimate), np.isfinite(reference)
     both = has_a & has_b
     if both.sum() < MIN_OVERLAP or not (estimate[both].any() and reference[both].any()):
