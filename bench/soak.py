@@ -4,7 +4,8 @@ Targets (issue #10): zero lost samples (every published sample estimated and
 received back), resident memory growth of the node <= 5 MB after the first
 minute, callback p99 stable (printed for each minute, from the node's own
 diagnostics). ``SIHD_SOAK_SECONDS`` shortens the run (whole minutes are
-reported; the growth needs at least two).
+reported; the growth needs at least two); ``SIHD_SOAK_QUEUE`` sets both sample
+queues (the shipped ``qos_depth`` is 1000).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ SECONDS = float(os.environ.get('SIHD_SOAK_SECONDS', '600'))
 RECORDER_DEPTH = 100_000
 #: Sample queues of the publisher and the node (10 s): with the shipped 1 s, runs on this
 #: shared 2-core machine lost 34 and 135 samples in bursts (a stall longer than 1 s).
-QUEUE = 10_000
+QUEUE = int(os.environ.get('SIHD_SOAK_QUEUE', '10000'))
 
 
 def rss_mb(pid: int) -> float:
@@ -62,7 +63,7 @@ def main() -> None:
         stop_node(node)
         source.close()
     stamps = np.unique([stamp for stamp, *_ in source.recorder.messages])
-    print(f'soak {elapsed:.0f} s at 1 kHz, reliable: {source.sent} samples sent, '
+    print(f'soak {elapsed:.0f} s at 1 kHz, reliable, queues {QUEUE}: {source.sent} samples sent, '
           f'{received_by_node} received by the node, {stamps.size} distinct estimates back: '
           f'{source.sent - stamps.size} lost (target 0); node CPU '
           f'{100 * cpu / elapsed:.0f} % of one core')
