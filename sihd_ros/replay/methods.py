@@ -22,6 +22,6 @@ def json_number(value: Optional[float]) -> Optional[float]:
     return float(value) if value is not None and math.isfinite(value) else None
 
 
-def cell(value: Optional[float]) -> str:
-    """Format a figure for a Markdown table: four significant digits, ``–`` for none."""
-    return '–' if value is None else f'{value:.4g}'
+def cell(value: Optional[float], digits: int = 4) -> str:
+    """Format a figure for a Markdown table: ``digits`` significant digits, ``–`` for none."""
+    return '–' if value is None else f'{value:.{digits}g}'

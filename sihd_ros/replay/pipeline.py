@@ -23,7 +23,8 @@ from sihd_ros.estimation.diop import diop_resampled, window_offset
 from sihd_ros.estimation.kalman import angle_variance, KalmanFilter, KalmanParams
 from sihd_ros.estimator import WinchEstimator
 from sihd_ros.replay.methods import METHODS, QUANTITIES, REQUIRED
-from sihd_ros.replay.windows import diop_window, row_times_ns, Sampling, sigma_window
+from sihd_ros.replay.windows import (advancing_clock, diop_window, row_times_ns, Sampling,
+                                     sigma_window)
 from sihd_ros.report_warnings import ReportWarning
 from sihd_ros.settings import EstimatorConfig
 
@@ -193,11 +194,9 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
     truth_rows = _truth_rows(states, truth)
     data.truth_every = max(1, -(-truth_rows.size // DECIMATED_ROWS))
     in_window = (seconds >= sigma[0]) & (seconds <= sigma[1])
-    # Uneven steps: Diop on the real time axis, over rows whose stamps increase
-    # (after a stamp going back, until the stamps pass the earlier ones). Each is
-    # a recording long: not made for uniform stamps, which do not use them.
-    clock = None if sampling.uniform else np.maximum.accumulate(seconds)
-    increasing = None if clock is None else np.r_[True, clock[1:] > clock[:-1]]
+    # Uneven steps: Diop on the real time axis, over the advancing rows. Each is a
+    # recording long: not made for uniform stamps, which do not use them.
+    clock, increasing = (None, None) if sampling.uniform else advancing_clock(seconds)
     # Backward difference on row stamps (Matlab diff); non-advancing stamps give NaN.
     row_steps = np.r_[diop_step, np.where(steps > 0, steps, np.nan)]
     del steps  # a whole recording long: not held through the loop

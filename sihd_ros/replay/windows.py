@@ -107,6 +107,16 @@ def stamp_span(stamps_ns: np.ndarray) -> tuple[float, int]:
     return float(measured.max() - measured.min()) * 1e-9, int(rows[-1] - rows[0])
 
 
+def advancing_clock(seconds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return the running maximum of the row times and the rows that advance it (the first does).
+
+    Diop on uneven stamps uses the advancing rows only: after a stamp going
+    back, none until the stamps pass the earlier ones.
+    """
+    clock = np.maximum.accumulate(seconds)
+    return clock, np.r_[True, clock[1:] > clock[:-1]] if seconds.size else np.zeros(0, bool)
+
+
 def diop_window(span: float, step: float, degree: int, override: Optional[int] = None) -> int:
     """Diop's w in samples: ``override``, else ``span`` at ``step`` (at least the degree)."""
     if override is not None:

@@ -16,9 +16,10 @@ from sihd_ros.bags.selection import add_joint_options, setting_overrides
 from sihd_ros.bags.writer import atomic_output, OutputExistsError
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.progress import progress_bar
+from sihd_ros.replay.methods import QUANTITIES
 from sihd_ros.settings import EstimatorConfig, load_config
 from sihd_ros.tune import search
-from sihd_ros.tune.data import prepare, QUANTITIES, REFERENCES
+from sihd_ros.tune.data import prepare, REFERENCES
 from sihd_ros.tune.objectives import angle_variance, evaluate
 from sihd_ros.tune.report import build_report, compare, markdown, tuned_yaml, warnings_of
 

@@ -39,20 +39,19 @@ import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
-from sihd_ros.bags.selection import read_joint_states
+from sihd_ros.bags.selection import GROUND_TRUTH, read_joint_states
 from sihd_ros.estimation import backward_difference, diop
 from sihd_ros.estimation import timing
 from sihd_ros.estimation._jit import jit
 from sihd_ros.estimation.diop import diop_resampled
 from sihd_ros.estimator import estimator_inputs
+from sihd_ros.replay.methods import QUANTITIES
 from sihd_ros.replay.pipeline import fill_gaps, ReplayOptions
-from sihd_ros.replay.windows import diop_window, Sampling
+from sihd_ros.replay.windows import advancing_clock, diop_window, Sampling
 from sihd_ros.report_warnings import JOINT_ABSENT
 from sihd_ros.settings import EstimatorConfig
 
-GROUND_TRUTH = '/craft/ground_truth'
 REFERENCES = ('auto', 'truth', 'measured', 'diop')
-QUANTITIES = ('velocity', 'acceleration')
 #: Seconds after the first sample left out of every figure.
 TRANSIENT = 1.0
 #: A jump of the reference velocity larger than this share of the peak speed is a step.
@@ -173,8 +172,7 @@ def _reference_values(kind: str, states: JointStates, truth: Optional[GroundTrut
     if sampling.uniform:
         centred = diop(filled, sampling.median, window, DIOP_DEGREE, 'center')
         return rows, {'velocity': centred.velocity, 'acceleration': centred.acceleration}
-    clock = np.maximum.accumulate(seconds)
-    rows = np.flatnonzero(np.r_[True, clock[1:] > clock[:-1]])
+    rows = np.flatnonzero(advancing_clock(seconds)[1])
     centred = diop_resampled(seconds[rows], filled[rows], sampling.median, window,
                              DIOP_DEGREE, 'center')
     return rows, {'velocity': centred.velocity, 'acceleration': centred.acceleration}

@@ -19,8 +19,9 @@ from sihd_ros.estimation import Cascade, CascadeParams, Estimate
 from sihd_ros.estimation.domains import inside_shares
 from sihd_ros.estimation.kalman import angle_variance as kalman_angle_variance
 from sihd_ros.estimation.kalman import kalman, KalmanParams
+from sihd_ros.replay.methods import QUANTITIES
 from sihd_ros.replay.report import estimate_lag, lag_caveat, REST_SPEED
-from sihd_ros.tune.data import error_sums, noise_of, QUANTITIES, Recording
+from sihd_ros.tune.data import error_sums, noise_of, Recording
 
 Params = Union[CascadeParams, KalmanParams]
 

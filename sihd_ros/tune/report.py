@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, Optional, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -12,8 +12,9 @@ from sihd_ros.estimation import CascadeParams, Estimate
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
 from sihd_ros.replay.cli import KALMAN_SECTION
+from sihd_ros.replay.methods import cell, json_number, QUANTITIES, UNITS
 from sihd_ros.settings import EstimatorConfig, SAME_THETA
-from sihd_ros.tune.data import MIN_REST, QUANTITIES, Recording
+from sihd_ros.tune.data import MIN_REST, Recording
 from sihd_ros.tune.objectives import joint_lags, run_method, score, summarise, Summary
 from sihd_ros.tune.search import Point
 import yaml
@@ -21,12 +22,6 @@ import yaml
 METHODS = ('paper', 'tuned', 'kalman')
 LABELS = {'paper': 'SIHD-2 eq. 32', 'tuned': 'SIHD-2 tuned', 'kalman': 'Kalman (tuned)',
           'backward_difference': 'backward diff.'}
-UNITS = {'velocity': 'rad/s', 'acceleration': 'rad/s²'}
-
-
-def _number(value: Optional[float]) -> Optional[float]:
-    """JSON-safe float (NaN and inf become null)."""
-    return float(value) if value is not None and math.isfinite(value) else None
 
 
 @dataclass(frozen=True)
@@ -56,12 +51,12 @@ def compare(recording: Recording, role: str, params: dict[str, Any]) -> BagResul
                 with np.errstate(invalid='ignore', divide='ignore'):
                     rmse = np.sqrt(squares / counts)
                 lag = lags[key][j]
-                entry[key] = {'rmse': _number(rmse[0]), 'steady_rmse': _number(rmse[1]),
-                              'lag_s': _number(lag.seconds), 'lag_caveat': lag.caveat,
-                              'noise': _number(figures.noise[key][j]),
-                              'smoothing': _number(figures.smoothing[key][j])}
+                entry[key] = {'rmse': json_number(rmse[0]), 'steady_rmse': json_number(rmse[1]),
+                              'lag_s': json_number(lag.seconds), 'lag_caveat': lag.caveat,
+                              'noise': json_number(figures.noise[key][j]),
+                              'smoothing': json_number(figures.smoothing[key][j])}
             if shares is not None:
-                entry['inside_share'] = [_number(v) for v in shares[j]]
+                entry['inside_share'] = [json_number(v) for v in shares[j]]
             joints[name][method] = entry
     return BagResult(recording, role, estimates, joints, summary)
 
@@ -98,8 +93,8 @@ def warnings_of(results: Sequence[BagResult]) -> list[str]:
 
 
 def _front(points: Sequence[Point]) -> list[dict[str, Any]]:
-    return [{'trial': p.number, 'error': _number(p.error),
-             'smoothing': _number(1.0 / p.noise if p.noise > 0 else math.inf),
+    return [{'trial': p.number, 'error': json_number(p.error),
+             'smoothing': json_number(1.0 / p.noise if p.noise > 0 else math.inf),
              'feasible': p.feasible, 'figures': p.figures, 'values': p.values} for p in points]
 
 
@@ -116,7 +111,7 @@ def build_report(setup: dict[str, Any], params: dict[str, Any], chosen: dict[str
             'reference': reference.kind, 'noise_kind': reference.noise_kind,
             'step_seconds': [float(s) for s in reference.step_seconds],
             'duration_s': float(result.recording.seconds[-1]),
-            'summary': {m: {k: _number(v) for k, v in s.as_dict().items()}
+            'summary': {m: {k: json_number(v) for k, v in s.as_dict().items()}
                         for m, s in result.summary.items()},
             'joints': result.joints,
         })
@@ -129,17 +124,11 @@ def build_report(setup: dict[str, Any], params: dict[str, Any], chosen: dict[str
         },
         'trials': trials,
         'chosen': {m: _front([p])[0] for m, p in chosen.items()},
-        'paper_pooled': {k: _number(v) for k, v in paper.as_dict().items()},
+        'paper_pooled': {k: json_number(v) for k, v in paper.as_dict().items()},
         'pareto_front': {m: _front(points) for m, points in fronts.items()},
         'bags': bags,
         'warnings': warnings,
     }
-
-
-def _cell(value: Optional[float], digits: int = 3) -> str:
-    if value is None:
-        return '–'
-    return f'{value:.{digits}g}'
 
 
 def markdown(report: dict[str, Any]) -> str:
@@ -166,11 +155,12 @@ def markdown(report: dict[str, Any]) -> str:
                   '| a smoothing | min inside share |', '|---|---|---|---|---|---|---|---|']
         for method, s in bag['summary'].items():
             lines.append(
-                f'| {LABELS[method]} | {_cell(s.get("velocity_rmse"))} | '
-                f'{_cell(s.get("velocity_steady_rmse"))} | {_cell(s.get("velocity_smoothing"))}'
-                f' | {_cell(s.get("acceleration_rmse"))} | '
-                f'{_cell(s.get("acceleration_steady_rmse"))} | '
-                f'{_cell(s.get("acceleration_smoothing"))} | {_cell(s.get("min_share"))} |')
+                f'| {LABELS[method]} | {cell(s.get("velocity_rmse"), 3)} | '
+                f'{cell(s.get("velocity_steady_rmse"), 3)} | '
+                f'{cell(s.get("velocity_smoothing"), 3)} | '
+                f'{cell(s.get("acceleration_rmse"), 3)} | '
+                f'{cell(s.get("acceleration_steady_rmse"), 3)} | '
+                f'{cell(s.get("acceleration_smoothing"), 3)} | {cell(s.get("min_share"), 3)} |')
         lines += ['', '| joint | method | v steady RMSE (rad/s) | v lag (s) | v noise | '
                   'v smoothing | a steady RMSE (rad/s²) | a lag (s) | a smoothing | inside '
                   'share (stage 1, 2) |', '|---|---|---|---|---|---|---|---|---|---|']
@@ -179,11 +169,12 @@ def markdown(report: dict[str, Any]) -> str:
                 v, a = entry['velocity'], entry.get('acceleration', {})
                 shares = entry.get('inside_share')
                 lines.append(
-                    f'| {name} | {LABELS[method]} | {_cell(v["steady_rmse"])} | '
-                    f'{_cell(v["lag_s"])} | {_cell(v["noise"])} | {_cell(v["smoothing"])} | '
-                    f'{_cell(a.get("steady_rmse"))} | {_cell(a.get("lag_s"))} | '
-                    f'{_cell(a.get("smoothing"))} | '
-                    + (', '.join(_cell(x) for x in shares) if shares else '–') + ' |')
+                    f'| {name} | {LABELS[method]} | {cell(v["steady_rmse"], 3)} | '
+                    f'{cell(v["lag_s"], 3)} | {cell(v["noise"], 3)} | '
+                    f'{cell(v["smoothing"], 3)} | '
+                    f'{cell(a.get("steady_rmse"), 3)} | {cell(a.get("lag_s"), 3)} | '
+                    f'{cell(a.get("smoothing"), 3)} | '
+                    + (', '.join(cell(x, 3) for x in shares) if shares else '–') + ' |')
         lines.append('')
     if report['warnings']:
         lines += ['## Warnings', ''] + [f'- {w}' for w in report['warnings']] + ['']
@@ -199,10 +190,10 @@ def tuned_yaml(config: EstimatorConfig, tuned: CascadeParams, kalman: KalmanPara
              f'# Bags: {", ".join(report["tuning_bags"])}; reference: {report["reference"]};'
              f' objective: {report["objective"]}; tuned: {", ".join(report["tuned_names"])}.']
     for key in report['quantities']:
-        lines.append(f'# {key}: steady RMSE {_cell(chosen[f"{key}_steady_rmse"], 4)} '
-                     f'{UNITS[key]} (eq. 32: {_cell(paper[f"{key}_steady_rmse"], 4)}), smoothing '
-                     f'ratio {_cell(chosen[f"{key}_smoothing"], 4)} (eq. 32: '
-                     f'{_cell(paper[f"{key}_smoothing"], 4)})')
+        lines.append(f'# {key}: steady RMSE {cell(chosen[f"{key}_steady_rmse"])} '
+                     f'{UNITS[key]} (eq. 32: {cell(paper[f"{key}_steady_rmse"])}), smoothing '
+                     f'ratio {cell(chosen[f"{key}_smoothing"])} (eq. 32: '
+                     f'{cell(paper[f"{key}_smoothing"])})')
     values = tuned.to_paper()
     for stage in ('1', '2'):
         if values[f'theta_{stage}b'] == values[f'theta_{stage}']:
