@@ -146,6 +146,27 @@ def test_colcon_build_installs_a_node_that_estimates(recorder, bag_factory, tmp_
     assert 'data saved' not in loaded.stdout, loaded.stdout[-2000:]
 
 
+def fast_dds_errors(profile: Path, cwd: Path) -> str:
+    """Fast DDS's XML errors when a process starts rclpy with ``profile`` as its default."""
+    start = 'import rclpy\nrclpy.init()\nrclpy.create_node("profile_check")\nrclpy.shutdown()\n'
+    result = subprocess.run([sys.executable, '-c', start], capture_output=True, text=True,
+                            env={**os.environ, 'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile)},
+                            cwd=cwd, timeout=60)
+    assert result.returncode == 0, result.stderr
+    # Fast DDS logs to stdout.
+    return '\n'.join(line for line in (result.stdout + result.stderr).splitlines()
+                     if 'XMLPARSER' in line)
+
+
+def test_colcon_installs_a_quick_discovery_profile_fast_dds_reads(colcon_install, tmp_path):
+    profile = colcon_install / 'share' / 'sihd_ros' / 'config' / 'fastdds_quick_discovery.xml'
+    assert profile.exists()
+    assert fast_dds_errors(profile, tmp_path) == ''
+    broken = tmp_path / 'broken.xml'  # the check sees a profile Fast DDS cannot read
+    broken.write_text(profile.read_text().replace('</leaseAnnouncement>', ''))
+    assert 'Error parsing' in fast_dds_errors(broken, tmp_path)
+
+
 def test_colcon_installs_the_launch_file_with_installed_defaults(colcon_install, tmp_path):
     """Everywhere: installed, importable without launch, defaults point at installed files."""
     launch_file = colcon_install / 'share' / 'sihd_ros' / 'launch' / 'sihd.launch.py'
