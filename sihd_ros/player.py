@@ -167,6 +167,9 @@ def play(node: Node, bag: Path, options: PlayOptions) -> int:
             sent += 1
     except KeyboardInterrupt:  # the way to end --loop: report what was sent
         pass
+    except Exception:  # noqa: B902 - rclpy's SIGINT handler shuts the context down at once:
+        if node.context.ok():  # a publish under way then fails before KeyboardInterrupt
+            raise
     finally:
         reader.close()
     if node.context.ok():  # after SIGINT the context is gone, and so is any wait
