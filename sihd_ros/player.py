@@ -167,8 +167,10 @@ def play(node: Node, bag: Path, options: PlayOptions) -> int:
             sent += 1
     except KeyboardInterrupt:  # the way to end --loop: report what was sent
         pass
-    except Exception:  # noqa: B902 - rclpy's SIGINT handler shuts the context down at once:
-        if node.context.ok():  # a publish under way then fails before KeyboardInterrupt
+    except Exception:  # noqa: B902 - rclpy's SIGINT handler shuts the context down at once,
+        # so the next publish fails before KeyboardInterrupt arrives, or with none at all
+        # where SIGINT was ignored at start (a background job of a shell script).
+        if node.context.ok():
             raise
     finally:
         reader.close()

@@ -395,3 +395,33 @@ def test_play_as_fast_as_possible_in_a_loop(recorder, bag_factory, tmp_path):
     length = restarts[0]
     assert length > 900 and restarts[1] == 2 * length
     assert stamps[:length] == stamps[length:2 * length] == sorted(set(stamps[:length]))
+
+
+def test_sigint_while_publishing_ends_the_loop_cleanly(recorder, tmp_path):
+    """SIGINT mid-stream ends ``--loop`` with the count, also where SIGINT is ignored.
+
+    A background job of a shell script starts with SIGINT ignored: rclpy's handler
+    then shuts the context down and no KeyboardInterrupt follows, so the next
+    publish fails ("publisher's context is invalid"); with Python's handler the
+    same race was seen once in ``make test``.
+    """
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    recorder_node, executor = recorder
+    received = []
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                     reliability=ReliabilityPolicy.RELIABLE)
+    recorder_node.create_subscription(JointState, '/joint_states',
+                                      lambda m: received.append(1), qos)
+    player = subprocess.Popen(
+        [str(BIN / 'sihd_play'), str(ROOT / 'bags' / 'craft_sim'), '--rate', 'max', '--loop'],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    try:
+        assert spin_until(executor, lambda: len(received) >= 500, 60.0)
+    finally:  # still taking messages, as a live subscriber does, while it stops
+        player.send_signal(signal.SIGINT)
+        spin_until(executor, lambda: player.poll() is not None, 20.0)
+        out, err = player.communicate(timeout=20)
+    assert player.returncode == 0, err
+    assert 'sihd_play: published ' in out
