@@ -46,6 +46,11 @@ def fft_length(n: int) -> int:
     return best
 
 
+def lag_limit(size: int, step: float, max_lag: float) -> int:
+    """Largest shift (samples) the lag search tries: ``max_lag`` s, within the series."""
+    return max(1, min(size - 1, int(round(max_lag / step))))
+
+
 def estimate_lag(estimate: np.ndarray, reference: np.ndarray, step: float,
                  max_lag: float = 1.0) -> Optional[float]:
     """Delay (s) of ``estimate`` behind ``reference``, by cross-correlation.
@@ -53,7 +58,7 @@ def estimate_lag(estimate: np.ndarray, reference: np.ndarray, step: float,
     Both are sampled every ``step`` s; the peak of :func:`lag_correlation` is
     refined by a parabola through its neighbours. Positive: ``estimate`` lags.
     """
-    limit = max(1, min(estimate.size - 1, int(round(max_lag / step))))
+    limit = lag_limit(estimate.size, step, max_lag)
     values = lag_correlation(estimate, reference, limit)
     if values is None:
         return None
@@ -129,7 +134,7 @@ def lag_caveat(estimate: np.ndarray, reference: np.ndarray, lag: Optional[float]
         return f'at rest (|Diop velocity| < {REST_SPEED:g} rad/s throughout)'
     if lag is None:
         return 'too few overlapping samples, or a zero signal'
-    limit = max(1, min(estimate.size - 1, int(round(max_lag / step)))) * step
+    limit = lag_limit(estimate.size, step, max_lag) * step
     if abs(lag) >= limit - 1e-9 * step:
         return f'the correlation peaks at the search limit (±{limit:g} s)'
     return None
