@@ -15,10 +15,12 @@ from sihd_ros.bags.joint_states import JOINT_STATE, JointStateDecoder
 from sihd_ros.bags.mcap_reader import IndexUnusable, read_indexed
 from sihd_ros.bags.recovery import mcap_files, Recovery
 from sihd_ros.bags.writer import TYPESTORE
+from sihd_ros.report_warnings import MALFORMED_GROUND_TRUTH
 
 JOINT_TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
-#: Reason in ``JointStates.rejected``: a ground-truth message that does not decode.
-MALFORMED_TRUTH = 'malformed_ground_truth'
+#: Reason in ``JointStates.rejected``: a ground-truth message that does not decode
+#: (the name of the warning it leads to).
+MALFORMED_TRUTH = MALFORMED_GROUND_TRUTH
 #: Messages decoded per block: bounds the raw bytes held at once.
 BLOCK = 50_000
 
