@@ -132,7 +132,6 @@ class BagWriter:
 
     def close(self) -> None:
         """Finish the MCAP file and write ``metadata.yaml``."""
-        self.mcap.flush()
         info = self.metadata()
         self.mcap.add_metadata('rosbag2', {'serialized_metadata': yaml.safe_dump(
             info, sort_keys=False).strip()})
