@@ -184,8 +184,11 @@ class SihdNode(Node):
         self.last_input = time.monotonic()
         if not self.estimator.joint_names:
             self._adopt_joints(raw)
+        bad_before = self.decoder.rejected.total()
         decoded = self.decoder.decode_one(raw)
-        if self.decoder.rejected.total() != self._rejected_logged:
+        # Only when this message added to the counts: after a throttled line, good
+        # messages do not format and offer it again (the diagnostics timer says the rest).
+        if self.decoder.rejected.total() != bad_before:
             self._log_bad_input()
         if decoded is not None:
             stamp, angles, frame_id = decoded
