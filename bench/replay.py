@@ -28,7 +28,7 @@ from sihd_ros.bags.writer import bag_writer, TYPESTORE, write_interleaved
 NAMES = tuple(f'winch_{i}' for i in range(1, 9))
 BIN = Path(sys.executable).parent
 REPEATS = 3
-CLIS = ('sihd_replay', 'sihd_sim', 'sihd_play', 'sihd_node')
+CLIS = ('sihd_replay', 'sihd_sim', 'sihd_play', 'sihd_node', 'sihd_tune')
 
 
 def write_bag(path: Path, seconds: int) -> int:

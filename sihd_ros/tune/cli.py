@@ -9,19 +9,15 @@ import json
 from pathlib import Path
 import sys
 import tempfile
-from typing import Optional, Sequence
+from typing import Optional, Sequence, TYPE_CHECKING
 
-from sihd_ros.bags.reader import BagError
+# Light imports only: ``--help`` and the argument checks load no numpy, numba or rosbags.
 from sihd_ros.bags.selection import add_joint_options, setting_overrides
-from sihd_ros.bags.writer import atomic_output, OutputExistsError
-from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
-from sihd_ros.progress import progress_bar
 from sihd_ros.replay.methods import QUANTITIES
-from sihd_ros.settings import EstimatorConfig, load_config
-from sihd_ros.tune import search
-from sihd_ros.tune.data import prepare, REFERENCES
-from sihd_ros.tune.objectives import angle_variance, evaluate
-from sihd_ros.tune.report import build_report, compare, markdown, tuned_yaml, warnings_of
+from sihd_ros.tune.choices import ALL, REFERENCES
+
+if TYPE_CHECKING:
+    from sihd_ros.settings import EstimatorConfig
 
 OBJECTIVES = {'velocity': ('velocity',), 'acceleration': ('acceleration',),
               'both': QUANTITIES}
@@ -52,7 +48,7 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         'reference has no acceleration)')
     parser.add_argument('--tune', default='all',
                         help='comma-separated names to tune, or all (%(default)s: '
-                        f'{",".join(search.ALL)})')
+                        f'{",".join(ALL)})')
     parser.add_argument('--min-smoothing', type=float, default=100.0,
                         help='least smoothing ratio (backward difference noise / '
                         'estimate noise) of the chosen set')
@@ -73,6 +69,7 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
 
 def _check(args: argparse.Namespace) -> tuple[str, ...]:
     """Refuse bad options before any work; returns the tuned names."""
+    from sihd_ros.tune import search
     names = search.parse_tune(args.tune)
     if args.trials < 1:
         raise ValueError(f'--trials {args.trials} must be >= 1')
@@ -86,6 +83,7 @@ def _check(args: argparse.Namespace) -> tuple[str, ...]:
 
 def _same_joints(config: EstimatorConfig, recordings) -> EstimatorConfig:
     """Return ``config`` with the joints the bags have; BagError if they differ."""
+    from sihd_ros.bags.reader import BagError
     first = recordings[0]
     for other in recordings[1:]:
         if other.joint_names != first.joint_names:
@@ -97,6 +95,7 @@ def _same_joints(config: EstimatorConfig, recordings) -> EstimatorConfig:
 
 def _quantities(args: argparse.Namespace, recordings) -> tuple[str, ...]:
     """Return the objective's quantities, given what the references hold."""
+    from sihd_ros.bags.reader import BagError
     without = [r.bag for r in recordings if 'acceleration' not in r.reference.values]
     if args.objective is None:
         return ('velocity',) if without else QUANTITIES
@@ -109,6 +108,15 @@ def _quantities(args: argparse.Namespace, recordings) -> tuple[str, ...]:
 
 def run(args: argparse.Namespace) -> Path:
     """Tune and write every output; returns the output directory."""
+    from sihd_ros.bags.writer import atomic_output
+    from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
+    from sihd_ros.progress import progress_bar
+    from sihd_ros.settings import load_config
+    from sihd_ros.tune import search
+    from sihd_ros.tune.data import prepare
+    from sihd_ros.tune.objectives import angle_variance, evaluate
+    from sihd_ros.tune.report import build_report, compare, markdown, tuned_yaml, warnings_of
+
     names = _check(args)
     config, unknown = load_config(args.params, setting_overrides(args))
     for name in unknown:
@@ -206,6 +214,8 @@ def _print_summary(report: dict, out: Path, figures: bool) -> None:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run ``sihd_tune``; returns the exit code."""
     args = parse_args(argv)
+    from sihd_ros.bags.reader import BagError
+    from sihd_ros.bags.writer import OutputExistsError
     try:
         run(args)
     except ImportError as error:

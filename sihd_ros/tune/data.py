@@ -51,7 +51,6 @@ from sihd_ros.replay.windows import advancing_clock, diop_window, Sampling
 from sihd_ros.report_warnings import JOINT_ABSENT
 from sihd_ros.settings import EstimatorConfig
 
-REFERENCES = ('auto', 'truth', 'measured', 'diop')
 #: Seconds after the first sample left out of every figure.
 TRANSIENT = 1.0
 #: A jump of the reference velocity larger than this share of the peak speed is a step.
@@ -309,7 +308,7 @@ def prepare(path: Path, topic: str, config: EstimatorConfig, reference: str,
         path: The bag.
         topic: JointState topic.
         config: Estimator configuration (``--joints`` and ``--gear-ratio`` applied).
-        reference: One of :data:`REFERENCES`.
+        reference: One of :data:`~sihd_ros.tune.choices.REFERENCES`.
         progress: Called with the number of messages read.
         joints: ``--joints`` (``auto``: every joint of the topic when it has
             none of the configured ones), as :func:`read_joint_states` takes it.

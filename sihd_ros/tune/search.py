@@ -30,6 +30,7 @@ import warnings
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
+from sihd_ros.tune.choices import ALL
 from sihd_ros.tune.data import Recording
 from sihd_ros.tune.objectives import evaluate, Params, Summary
 
@@ -48,8 +49,6 @@ SIHD_SPACE = {
     'theta_2': ('one_minus', 1e-4, 0.5),
     'theta_2b': ('one_minus', 1e-4, 0.5),
 }
-#: ``--tune all``: the paper's eight but μ, which only rescales every λ.
-ALL = ('alpha', 'lambda_1', 'lambda_2', 'theta_1', 'lambda_3', 'lambda_4', 'theta_2')
 #: The Kalman baseline's jerk density q (rad²/s⁵); r is estimated from the data.
 KALMAN_SPACE = {'jerk_density': ('log', 1e-6, 1e10)}
 #: Starting points tried first: eq. 32 itself and the one-number hand changes

@@ -21,6 +21,7 @@ def test_cli_choices_spell_out_the_estimation_constants() -> None:
     ('sihd_ros.replay.cli', ('numpy', 'numba', 'rosbags', 'scipy', 'matplotlib')),
     # The simulator's scenarios need numpy.
     ('sihd_ros.sim.cli', ('numba', 'rosbags', 'scipy', 'matplotlib', 'mcap', 'zstandard')),
+    ('sihd_ros.tune.cli', ('numpy', 'numba', 'rosbags', 'scipy', 'matplotlib', 'optuna')),
 ])
 def test_help_imports_nothing_heavy(module, heavy) -> None:
     code = (f'import sys\nfrom {module} import parse_args\ntry:\n'
