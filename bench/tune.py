@@ -24,8 +24,7 @@ from sihd_ros.bags.reader import GroundTruth, JointStates
 from sihd_ros.estimation import backward_difference, CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
-from sihd_ros.estimation.timing import SampleClock
-from sihd_ros.estimator import estimator_inputs
+from sihd_ros.estimator import WinchEstimator
 from sihd_ros.settings import load_config
 from sihd_ros.tune import data
 from sihd_ros.tune.objectives import evaluate, joint_lags, run_method, score, summarise
@@ -50,8 +49,10 @@ def ten_minutes() -> data.Recording:
                          8 * angle + 2e-3 * rng.standard_normal((n, joints)), n)
     truth = GroundTruth(stamps, angle, np.where(moving, 8 * np.cos(0.2 * t + phase), 0.0),
                         np.where(moving, -1.6 * np.sin(0.2 * t + phase), 0.0))
-    angles, steps, reset, stepped = estimator_inputs(
-        stamps, states.motor_angles, config, SampleClock(joints, 1e-3, config.max_gap))
+    estimator = WinchEstimator(config)
+    result = estimator.process(stamps, states.motor_angles)
+    angles, steps, reset, stepped = (result.angles, result.steps, result.reset,
+                                     estimator.stepped_count)
     seconds = (stamps - stamps[0]) * 1e-9
     reference, spacing = data.build_reference('truth', states, truth, angles, seconds,
                                               config, 1e-3)

@@ -84,8 +84,10 @@ class Result:
         accepted: (T, J) bool, the joint's sample was used.
         status: (T, J) int8 :mod:`~sihd_ros.estimation.timing` status.
         steps: (T, J) step (s) the cascade took to each sample.
-        reset: (T, J) bool, the cascade re-initialised at that sample. With
-            ``accepted``, what another filter needs to see the node's samples.
+        reset: (T, J) bool, the cascade re-initialised at that sample.
+        angles: (T, J) output-shaft angles the cascade took (motor angle / gear
+            ratio), NaN where no sample was used. With ``steps`` and ``reset``,
+            what another filter needs to see the node's samples.
     """
 
     estimate: Estimate
@@ -93,6 +95,7 @@ class Result:
     status: np.ndarray
     steps: np.ndarray
     reset: np.ndarray
+    angles: np.ndarray
 
 
 class WinchEstimator:
@@ -171,17 +174,18 @@ class WinchEstimator:
                 np.empty(shape, np.int8), np.empty(shape), np.empty(shape, bool),
                 np.empty(shape), np.empty(shape), np.empty(shape))
         self._run(np.asarray(stamps_ns, dtype=np.int64), angles, work)
-        _, steps, reset, status, _, accepted, position, velocity, acceleration = work
-        return Result(Estimate(position, velocity, acceleration), accepted, status, steps, reset)
+        _, steps, reset, status, used, accepted, position, velocity, acceleration = work
+        return Result(Estimate(position, velocity, acceleration), accepted, status, steps, reset,
+                      used)
 
     def process_one(self, stamp_ns: int, motor_angles: np.ndarray) -> Result:
         """Estimate one message (the node's path): :meth:`process` with T = 1, in buffers."""
         self._stamp[0] = stamp_ns
         self._angles[0] = motor_angles
         self._run(self._stamp, self._angles, self._buffers)
-        _, steps, reset, status, _, accepted, position, velocity, acceleration = self._buffers
+        _, steps, reset, status, used, accepted, position, velocity, acceleration = self._buffers
         return Result(Estimate(position.copy(), velocity.copy(), acceleration.copy()),
-                      accepted.copy(), status.copy(), steps.copy(), reset.copy())
+                      accepted.copy(), status.copy(), steps.copy(), reset.copy(), used.copy())
 
     def _run(self, stamps_ns: np.ndarray, motor_angles: np.ndarray, work: tuple) -> None:
         clock = self.clock
@@ -210,31 +214,11 @@ class WinchEstimator:
         """Stale samples per joint: position repeated exactly while the stamp advanced."""
         return self.clock.stale_count
 
+    @property
+    def stepped_count(self) -> np.ndarray:
+        """Samples per joint the cascade stepped to so far (accepted, not initialising)."""
+        return self.status_count[:, [timing.ACCEPTED, timing.ZERO_STAMP]].sum(axis=1)
+
     def resets(self) -> int:
         """Count the resets so far (gaps and stamps going backwards), all joints."""
         return int(self.status_count[:, [timing.GAP_RESET, timing.BACKWARDS_RESET]].sum())
-
-
-def estimator_inputs(stamps_ns: np.ndarray, motor_angles: np.ndarray, config: EstimatorConfig,
-                     clock: timing.SampleClock
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Angles, steps and resets the cascade of :class:`WinchEstimator` gets, for other filters.
-
-    The same classification as :func:`~sihd_ros.estimation.sample.estimate_samples`
-    (so a filter fed these sees the node's samples), continued across blocks by ``clock``.
-
-    Returns:
-        (T, J) output-shaft angles (NaN: skipped), steps (s), resets, and the (J,)
-        count of samples a filter steps over (accepted, not initialising).
-    """
-    shape = motor_angles.shape
-    present = np.isfinite(motor_angles)
-    steps, reset = np.empty(shape), np.empty(shape, dtype=bool)
-    status = np.empty(shape, dtype=np.int8)
-    timing.sample_steps(np.asarray(stamps_ns, dtype=np.int64), motor_angles, present,
-                        *clock.state(), clock.nominal_step, int(round(clock.max_gap * 1e9)),
-                        clock.skip_stale, steps, reset, status)
-    accepted = present & (status != timing.NOT_ADVANCING) & (status != timing.STALE_SKIPPED)
-    angles = np.where(accepted, motor_angles / config.gear_ratio, np.nan)
-    starts = np.isin(status, (timing.FIRST, timing.GAP_RESET, timing.BACKWARDS_RESET))
-    return angles, steps, reset, (accepted & ~starts).sum(axis=0)

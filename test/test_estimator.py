@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from sihd_ros.estimation import timing
-from sihd_ros.estimator import estimator_inputs, map_joints, WinchEstimator
+from sihd_ros.estimator import map_joints, WinchEstimator
 from sihd_ros.settings import EstimatorConfig
 
 INDEX = {'a': 0, 'b': 1, 'c': 2}
@@ -137,9 +137,19 @@ def test_result_gives_the_steps_and_resets_other_filters_need() -> None:
     clock = timing.SampleClock(2, config.sample_period, config.max_gap, config.skip_stale)
     for rows in (slice(0, 170), slice(170, None)):  # continued across blocks
         result = estimator.process(stamps[rows], angles[rows])
-        _, steps, reset, _ = estimator_inputs(stamps[rows], angles[rows], config, clock)
+        # The timing kernel alone, with its own clock: the classification the cascade got.
+        shape = angles[rows].shape
+        present = np.isfinite(angles[rows])
+        steps, reset = np.empty(shape), np.empty(shape, dtype=bool)
+        status = np.empty(shape, dtype=np.int8)
+        timing.sample_steps(stamps[rows], angles[rows], present, *clock.state(),
+                            clock.nominal_step, int(round(clock.max_gap * 1e9)),
+                            clock.skip_stale, steps, reset, status)
         np.testing.assert_array_equal(result.steps, steps)
         np.testing.assert_array_equal(result.reset, reset)
+        used = present & (status != timing.NOT_ADVANCING) & (status != timing.STALE_SKIPPED)
+        np.testing.assert_array_equal(result.angles,
+                                      np.where(used, angles[rows] / config.gear_ratio, np.nan))
     assert result.reset.any()
     one = estimator.process_one(int(stamps[-1]) + 10 ** 6, angles[-1])
     assert one.steps.shape == one.reset.shape == (1, 2)

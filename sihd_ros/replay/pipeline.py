@@ -242,9 +242,7 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
             methods = {'sihd2': sihd, 'diop': dio, 'backward_difference': bd}
             if 'kalman' in data.methods:
                 # The node's samples, steps and resets, as the estimator classified them.
-                angles = np.where(result.accepted, states.motor_angles[rows] / config.gear_ratio,
-                                  np.nan)
-                methods['kalman'] = kalman_filter.run(angles, result.steps, result.reset)
+                methods['kalman'] = kalman_filter.run(result.angles, result.steps, result.reset)
 
             window_rows = in_window[rows]
             for method, estimate in methods.items():

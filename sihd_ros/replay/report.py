@@ -200,8 +200,7 @@ def build_report(states: JointStates, data: ReplayData, config: EstimatorConfig,
     lag_step = (float(seconds[-1] - seconds[0]) / (seconds.size - 1) if seconds.size > 1
                 and seconds[-1] > seconds[0] else data.diop_step * data.every)
     estimator = data.estimator
-    shares = inside_shares(estimator.cascade.inside_count, estimator.status_count[
-        :, [timing.ACCEPTED, timing.ZERO_STAMP]].sum(axis=1))
+    shares = inside_shares(estimator.cascade.inside_count, estimator.stepped_count)
     undefined_lags = []
     sihd2 = {key: data.series(f'sihd2.{key}') for key in QUANTITIES}
     diop = {key: data.series(f'diop.{key}') for key in QUANTITIES}

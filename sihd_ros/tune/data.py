@@ -41,10 +41,9 @@ from scipy.ndimage import uniform_filter1d
 from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
 from sihd_ros.bags.selection import GROUND_TRUTH, read_joint_states
 from sihd_ros.estimation import backward_difference, diop
-from sihd_ros.estimation import timing
 from sihd_ros.estimation._jit import jit
 from sihd_ros.estimation.diop import diop_resampled
-from sihd_ros.estimator import estimator_inputs
+from sihd_ros.estimator import WinchEstimator
 from sihd_ros.replay.methods import QUANTITIES
 from sihd_ros.replay.pipeline import fill_gaps, ReplayOptions
 from sihd_ros.replay.windows import advancing_clock, diop_window, Sampling
@@ -327,10 +326,11 @@ def prepare(path: Path, topic: str, config: EstimatorConfig, reference: str,
         print(f'sihd_tune: {note}', file=sys.stderr)
     states, truth, config = selection.states, selection.truth, selection.config
     kind = choose_reference(reference, path, states, truth)
-    angles, steps, reset, stepped = estimator_inputs(
-        states.stamps_ns, states.motor_angles, config,
-        timing.SampleClock(len(config.joint_names), config.sample_period, config.max_gap,
-                           config.skip_stale))
+    # The node's own classification of the samples (steps, resets, skipped ones).
+    estimator = WinchEstimator(config)
+    result = estimator.process(states.stamps_ns, states.motor_angles)
+    angles, steps, reset = result.angles, result.steps, result.reset
+    stepped = estimator.stepped_count
     seconds = (states.stamps_ns - states.stamps_ns[0]) * 1e-9
     positive = np.diff(states.stamps_ns)
     positive = positive[positive > 0]
