@@ -19,6 +19,7 @@ from typing import Any, Callable, Iterator, Sequence
 
 from sihd_ros.bags.reader import BagError
 from sihd_ros.bags.writer import atomic_output, OutputExistsError
+from sihd_ros.replay.cli import default_output
 from sihd_ros.replay.methods import cell, LABELS, METHODS, QUANTITIES
 
 #: Errors of bad input or options: reported without a traceback.
@@ -155,8 +156,7 @@ def main(args: argparse.Namespace, run: Callable[[argparse.Namespace], Path]) ->
         if len(args.bags) > 1:
             print('sihd_replay: error: give --out for several bags', file=sys.stderr)
             return 1
-        folder = Path(args.bags[0]).resolve()
-        root = folder.parent / f'{folder.name}_sihd'
+        root = default_output(Path(args.bags[0]))  # a folder of bags: <folder>_sihd/
     outs = [root / name for name in output_names(bags)]
     root.mkdir(parents=True, exist_ok=True)
     entries: list[dict[str, Any]] = []
