@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence
 
 from sihd_ros.estimation import CascadeParams
-from sihd_ros.estimation.params import check_range, PAPER_RANGES
+from sihd_ros.estimation.params import check_range, interval_text, PAPER_RANGES
 import yaml
 
 NODE_NAME = 'sihd_node'
@@ -54,8 +54,7 @@ class Setting:
             return f'one of: {", ".join(self.choices)}'
         if self.low is None:
             return None
-        text = '{}{}, {}{}'.format('(' if self.low_open else '[', self.low, self.high,
-                                   ')' if self.high_open else ']')
+        text = interval_text(self.low, self.high, self.low_open, self.high_open)
         return text if self.special is None else f'{text} or {self.special}'
 
     def check(self, value: Any) -> Any:

@@ -25,6 +25,12 @@ PAPER_RANGES = {
 PAPER_NAMES = tuple(PAPER_RANGES)
 
 
+def interval_text(low: float, high: float, low_open: bool = False,
+                  high_open: bool = False) -> str:
+    """Write an interval as the error messages and ``--help`` show it: ``(0.0, 1.0]``."""
+    return '{}{}, {}{}'.format('(' if low_open else '[', low, high, ')' if high_open else ']')
+
+
 def check_range(name: str, value: Any, low: float, high: float,
                 low_open: bool = False, high_open: bool = True) -> float:
     """Return ``value`` as a float, or raise if it is outside the range.
@@ -43,8 +49,7 @@ def check_range(name: str, value: Any, low: float, high: float,
     Raises:
         ValueError: The value is not a real number inside the range.
     """
-    interval = '{}{}, {}{}'.format('(' if low_open else '[', low, high,
-                                   ')' if high_open else ']')
+    interval = interval_text(low, high, low_open, high_open)
     try:
         number = float(value)
     except (TypeError, ValueError):
