@@ -1,8 +1,8 @@
-"""Start-up figures: node import, ``--help``, first estimate after the process starts.
+"""Start-up figures: node import and first estimate after the process starts.
 
 Targets (issue #10): importing ``sihd_ros.node`` <= 0.4 s; the first estimate
-<= 1.0 s after ``sihd_node`` starts, with numba's cache warm; ``--help`` of
-``sihd_node`` and ``sihd_play`` <= 0.3 s. Figures are medians of a few runs in
+<= 1.0 s after ``sihd_node`` starts, with numba's cache warm (every CLI's
+``--help`` is timed by the replay suite). Figures are medians of a few runs in
 this one run; the cold-cache run (an empty NUMBA_CACHE_DIR) shows what the
 cache saves. The first estimate also waits for DDS discovery, which the node
 does not control. Two cases: the node starting beside a running robot-side
@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import os
-from pathlib import Path
 import subprocess
 import sys
 import tempfile
@@ -29,7 +28,6 @@ RUNS = 5
 FIRST_ESTIMATE_RUNS = 11
 #: Discovery slower than this missed its first round (Fast DDS announces every 3 s).
 DISCOVERY_SLOW = 1.0
-BIN = Path(sys.executable).parent
 
 
 def import_seconds(module: str) -> float:
@@ -39,16 +37,6 @@ def import_seconds(module: str) -> float:
     return float(np.median([float(subprocess.run(
         [sys.executable, '-c', code], capture_output=True, text=True, check=True).stdout)
         for _ in range(RUNS)]))
-
-
-def help_seconds(command: str) -> float:
-    """Median wall time of ``command --help``, process start to exit."""
-    times = []
-    for _ in range(RUNS):
-        start = time.perf_counter()
-        subprocess.run([str(BIN / command), '--help'], capture_output=True, check=True)
-        times.append(time.perf_counter() - start)
-    return float(np.median(times))
 
 
 def first_estimate_seconds(source: Source, env: dict) -> tuple[float, float, float]:
@@ -145,9 +133,6 @@ def main() -> None:
     numba_import = import_seconds('numba')
     print(f'import sihd_ros.node: {node_import:.2f} s (target <= 0.4); of which numba '
           f'alone {numba_import:.2f} s (imported by the compiled kernels); median of {RUNS}')
-    for command in ('sihd_node', 'sihd_play'):
-        print(f'{command} --help: {help_seconds(command):.2f} s (target <= 0.3, rclpy not '
-              f'imported); median of {RUNS}')
     runs = FIRST_ESTIMATE_RUNS
     fresh_starts(1)  # fills numba's cache if it is cold
     ready, matched, first = fresh_starts(runs).T
