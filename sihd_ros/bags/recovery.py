@@ -82,12 +82,19 @@ class Recovery:
                     continue
                 raws.setdefault(topic, []).append(data)
                 times.setdefault(topic, []).append(log_time)
-                span = self.spans.setdefault(topic, [log_time, log_time])
-                span[0], span[1] = min(span[0], log_time), max(span[1], log_time)
                 if len(raws[topic]) >= BLOCK:
-                    yield topic, raws.pop(topic), np.array(times.pop(topic), dtype=np.int64)
+                    yield self._block(topic, raws.pop(topic), times.pop(topic))
         for topic, block in raws.items():
-            yield topic, block, np.array(times[topic], dtype=np.int64)
+            yield self._block(topic, block, times[topic])
+
+    def _block(self, topic: str, raws: list[bytes], times: list[int]
+               ) -> tuple[str, list[bytes], np.ndarray]:
+        """One block to yield; widens the topic's log-time span by it."""
+        log_times = np.array(times, dtype=np.int64)
+        low, high = int(log_times.min()), int(log_times.max())
+        span = self.spans.setdefault(topic, [low, high])
+        span[0], span[1] = min(span[0], low), max(span[1], high)
+        return topic, raws, log_times
 
     def _messages(self, file: Path) -> Iterator[tuple[str, int, bytes]]:
         schemas: dict[int, str] = {}
