@@ -27,7 +27,7 @@ from typing import Optional
 
 import numpy as np
 
-from sihd_ros.estimation._jit import jit
+from sihd_ros.estimation.compiled import jit
 
 __all__ = ['NoiseFit', 'Smoothed', 'fit_noise', 'smooth']
 

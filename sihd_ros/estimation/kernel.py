@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from sihd_ros.estimation._jit import jit
+from sihd_ros.estimation.compiled import jit
 
 
 @jit

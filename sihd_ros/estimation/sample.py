@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from sihd_ros.estimation._jit import jit
+from sihd_ros.estimation.compiled import jit
 from sihd_ros.estimation.kalman import run_kalman
 from sihd_ros.estimation.kernel import run_cascade
 from sihd_ros.estimation.timing import NOT_ADVANCING, sample_steps, STALE_SKIPPED

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sihd_ros.estimation._jit import jit
+from sihd_ros.estimation.compiled import jit
 
 #: Status of one joint's sample.
 ACCEPTED = 0

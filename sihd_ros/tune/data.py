@@ -56,7 +56,7 @@ from sihd_ros.analysis.transients import find_steps
 from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
 from sihd_ros.bags.selection import GROUND_TRUTH, read_joint_states
 from sihd_ros.estimation import backward_difference, diop, Estimate
-from sihd_ros.estimation._jit import jit
+from sihd_ros.estimation.compiled import jit
 from sihd_ros.estimation.diop import diop_resampled
 from sihd_ros.estimation.noise import angle_noise, AngleNoise, without_repeats
 from sihd_ros.estimator import WinchEstimator

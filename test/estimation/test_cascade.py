@@ -11,7 +11,7 @@ import pytest
 
 from sihd_ros.estimation import (backward_difference, Cascade, cascade,
                                  CascadeParams, StageParams)
-from sihd_ros.estimation._jit import jit_enabled
+from sihd_ros.estimation.compiled import jit_enabled
 from sihd_ros.estimation.kernel import sihd2_step
 from sihd_ros.estimation.reference import cascade_reference, sihd2_stage
 
@@ -181,7 +181,7 @@ def test_interpreted_kernel_matches_compiled() -> None:
     y = np.stack([motion_signal(rng, 1500) for _ in range(2)], axis=1)
     code = ('import sys, numpy as np\n'
             'from sihd_ros.estimation import cascade\n'
-            'from sihd_ros.estimation._jit import jit_enabled\n'
+            'from sihd_ros.estimation.compiled import jit_enabled\n'
             'assert not jit_enabled()\n'
             'y = np.load(sys.argv[1])\n'
             'e = cascade(y, 1e-3)\n'
