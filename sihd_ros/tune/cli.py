@@ -3,30 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
-from datetime import datetime, timezone
-import json
 from pathlib import Path
 import sys
-import tempfile
-from typing import Optional, Sequence, TYPE_CHECKING
+from typing import Any, Optional, Sequence
 
 # Light imports only: ``--help`` and the argument checks load no numpy, numba or rosbags.
 from sihd_ros.bags.selection import add_joint_options, setting_overrides
 from sihd_ros.replay.methods import QUANTITIES
-from sihd_ros.tune.choices import ALL, REFERENCES
+from sihd_ros.tune.choices import ALL, OBJECTIVES, REFERENCES, TuneOptions
 
-if TYPE_CHECKING:
-    from sihd_ros.settings import EstimatorConfig
-
-OBJECTIVES = {'velocity': ('velocity',), 'acceleration': ('acceleration',),
-              'both': QUANTITIES}
 #: ``--estimator``: the node's ``estimator`` values (``sihd_ros.settings.ESTIMATORS``,
 #: spelled out so that parsing imports no numpy; a test checks they agree), or ``best``.
 ESTIMATOR_CHOICES = ('sihd2', 'kalman', 'best')
-#: Kalman trials per SIHD-2 trial (one parameter to search, against seven), and the least.
-KALMAN_SHARE = 0.25
-KALMAN_TRIALS = 30
 
 
 def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
@@ -42,16 +30,16 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     parser.add_argument('--params', type=Path, default=None,
                         help='base parameter YAML (joints, gear ratio, values not tuned; '
                         'default: the paper eq. 32)')
-    parser.add_argument('--topic', default='/joint_states', help='JointState topic')
+    parser.add_argument('--topic', default=TuneOptions.topic, help='JointState topic')
     add_joint_options(parser)
     parser.add_argument('--reference', choices=REFERENCES, default='auto',
                         help='truth (/craft/ground_truth), measured (JointState velocity), '
                         'smoother (RTS, noise fit to the bag), diop (centred Diop et al., '
                         '--diop-span); auto: truth, else measured, else smoother')
-    parser.add_argument('--diop-span', type=float, default=2.0,
+    parser.add_argument('--diop-span', type=float, default=TuneOptions.diop_span,
                         help='window span (s) of the diop reference (%(default)s: the '
                         "paper's 2000 samples at 1 kHz)")
-    parser.add_argument('--holdout', type=float, default=0.25,
+    parser.add_argument('--holdout', type=float, default=TuneOptions.holdout,
                         help='share of each bag held out of the search, in blocks '
                         '(%(default)s: the third of every four blocks of about 5 s); the '
                         'tuned set is written only if it beats eq. 32 there; 0: none')
@@ -72,15 +60,17 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         'SIHD-2 set (e.g. 0.3; default: none; the report gives the Kalman '
                         "baseline's beside it); needs steps in the reference (truth or a "
                         'drive velocity)')
-    parser.add_argument('--error-margin', type=float, default=0.1,
+    parser.add_argument('--error-margin', type=float, default=TuneOptions.error_margin,
                         help='choose the smoothest set whose error is within this share '
                         'of the least (%(default)s)')
-    parser.add_argument('--trials', type=int, default=200, help='SIHD-2 trials of this run')
-    parser.add_argument('--jobs', type=int, default=1, help='local worker processes')
+    parser.add_argument('--trials', type=int, default=TuneOptions.trials,
+                        help='SIHD-2 trials of this run')
+    parser.add_argument('--jobs', type=int, default=TuneOptions.jobs,
+                        help='local worker processes')
     parser.add_argument('--storage', default=None,
                         help='Optuna storage URL shared by several sihd_tune processes '
                         '(sqlite:///study.db, postgresql+psycopg://user:password@host/db)')
-    parser.add_argument('--study', default='sihd_tune',
+    parser.add_argument('--study', default=TuneOptions.study,
                         help='study name (its Kalman study is NAME.kalman)')
     parser.add_argument('--validate', nargs='+', type=Path, default=[], metavar='BAG',
                         help='bags to check the chosen sets on (not tuned on)')
@@ -88,7 +78,7 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         help='estimator tuned.yaml runs in the node (default %(default)s); '
                         'best: the one of lower steady error on the --validate bags (else '
                         'the tuning bags) at the --min-smoothing floor')
-    parser.add_argument('--seed', type=int, default=0, help='sampler seed')
+    parser.add_argument('--seed', type=int, default=TuneOptions.seed, help='sampler seed')
     parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
     parser.add_argument('--force', action='store_true', help='replace an existing --out')
     return parser.parse_args(argv)
@@ -117,49 +107,24 @@ def _check(args: argparse.Namespace) -> tuple[str, ...]:
     return names
 
 
-def _same_joints(config: EstimatorConfig, recordings) -> EstimatorConfig:
-    """Return ``config`` with the joints the bags have; BagError if they differ."""
-    from sihd_ros.bags.reader import BagError
-    first = recordings[0]
-    for other in recordings[1:]:
-        if other.joint_names != first.joint_names:
-            raise BagError(f'{other.bag}: joints {", ".join(other.joint_names)} differ from '
-                           f'those of {first.bag} ({", ".join(first.joint_names)}); give '
-                           '--joints')
-    return dataclasses.replace(config, joint_names=first.joint_names)
-
-
-def _quantities(args: argparse.Namespace, recordings) -> tuple[str, ...]:
-    """Return the objective's quantities, given what the references hold."""
-    from sihd_ros.bags.reader import BagError
-    without = [r.bag for r in recordings if 'acceleration' not in r.reference.values]
-    if args.objective is None:
-        return ('velocity',) if without else QUANTITIES
-    wanted = OBJECTIVES[args.objective]
-    if without and 'acceleration' in wanted:
-        raise BagError(f'{without[0]}: --objective {args.objective}, but the '
-                       f'{recordings[0].reference.kind} reference has no acceleration')
-    return wanted
+def options_of(args: argparse.Namespace, names: tuple[str, ...]) -> TuneOptions:
+    """Return the tuning options of a parsed command line."""
+    return TuneOptions(
+        bags=tuple(args.bags), validate=tuple(args.validate), topic=args.topic,
+        reference=args.reference, joints=args.joints, diop_span=args.diop_span,
+        holdout=args.holdout, objective=args.objective, names=names,
+        min_smoothing=args.min_smoothing, max_overshoot=args.max_overshoot,
+        error_margin=args.error_margin, trials=args.trials, jobs=args.jobs,
+        storage=args.storage, study=args.study, estimator=args.estimator, seed=args.seed)
 
 
 def run(args: argparse.Namespace) -> Path:
     """Tune and write every output; returns the output directory."""
     from sihd_ros.bags.writer import atomic_output
-    from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
-    from sihd_ros.progress import progress_bar
-    from sihd_ros.report_warnings import print_warnings
     from sihd_ros.settings import load_config
-    from sihd_ros.tune import search
-    import numpy as np
+    from sihd_ros.tune.session import tune, write_outputs
 
-    from sihd_ros.tune.data import part, prepare
-    from sihd_ros.tune.decision import decide
-    from sihd_ros.tune.objectives import angle_variance, evaluate
-    from sihd_ros.tune.report import (build_report, choose_estimator, compare, markdown,
-                                      tuned_yaml, warnings_of)
-    from sihd_ros.tune.usability import require_scorable
-
-    names = _check(args)
+    options = options_of(args, _check(args))
     notes: list[str] = []
     config, unknown = load_config(args.params, setting_overrides(args), notes)
     for note in notes:
@@ -168,108 +133,14 @@ def run(args: argparse.Namespace) -> Path:
         print(f'sihd_tune: warning: {args.params}: {name} is not a sihd_node parameter '
               '(ignored)', file=sys.stderr)
     with atomic_output(args.out, args.force) as staging:
-        with progress_bar('reading', unit='msg') as advance:
-            tuning = [prepare(b, args.topic, config, args.reference, advance, args.joints,
-                              args.diop_span, args.holdout) for b in args.bags]
-            checking = [prepare(b, args.topic, config, args.reference, advance, args.joints,
-                                args.diop_span, 0.0) for b in args.validate]
-        config = _same_joints(config, tuning + checking)
-        # Before any search: a bag nothing can be scored on stops here, naming it.
-        for recording in tuning + checking:
-            require_scorable(recording.bag, recording.usability)
-        for recording in tuning + checking:
-            print_warnings('sihd_tune', recording.usability.warnings)
-        kinds = sorted({r.reference.kind for r in tuning + checking})
-        print(f'sihd_tune: reference {"/".join(kinds)}'
-              + (' (auto)' if args.reference == 'auto' else ''), file=sys.stderr)
-        quantities = _quantities(args, tuning + checking)
-        searched = [part(r, held_out=False) for r in tuning]
-        held = [part(r, held_out=True) for r in tuning] if args.holdout > 0 else []
-        paper = evaluate(searched, config.params)
-        variance = angle_variance(tuning)
-        step = float(np.median([r.sample_step for r in tuning]))
-        tasks = [search.Task(tuple(searched), method, names, config.params, variance,
-                             quantities, paper.steady_rmse, args.min_smoothing, step,
-                             args.max_overshoot if method == 'sihd2' else None)
-                 for method in ('sihd2', 'kalman')]
-        trials = {'sihd2': args.trials,
-                  'kalman': max(KALMAN_TRIALS, round(KALMAN_SHARE * args.trials))}
-        setup = {'bags': [str(b.resolve()) for b in args.bags], 'reference': kinds,
-                 'quantities': list(quantities), 'tuned': list(names),
-                 'min_smoothing': args.min_smoothing, 'joints': list(config.joint_names),
-                 'holdout': args.holdout, 'max_overshoot': args.max_overshoot}
-        jobs = [(tasks[0], args.study, trials['sihd2']),
-                (tasks[1], f'{args.study}.kalman', trials['kalman'])]
-        with tempfile.TemporaryDirectory(prefix='sihd_tune.') as scratch:
-            spec = search.StorageSpec(url=args.storage, journal=Path(scratch) / 'journal.log'
-                                      if args.storage is None and args.jobs > 1 else None)
-            with progress_bar('trials', total=sum(trials.values()), unit='trial') as advance:
-                studies = search.run_workers(jobs, spec, args.jobs, setup, args.seed, advance)
-            every = {m: search.points(s) for m, s in zip(('sihd2', 'kalman'), studies)}
-        chosen = {m: search.choose(p, quantities, args.error_margin) for m, p in every.items()}
-        for method, point in chosen.items():
-            if point is None:
-                best = search.best_smoothing(every[method])
-                reached = ('no trial' if best is None else
-                           f'the smoothest non-degenerate trial reached {best:.3g}')
-                limit = ('' if args.max_overshoot is None else
-                         f', overshoot <= {args.max_overshoot:g} of the jump')
-                raise ValueError(f'no {method} set of {len(every[method])} trials is '
-                                 f'feasible (smoothing ratio normalised to 1 kHz >= '
-                                 f'{args.min_smoothing:g}, inside share >= '
-                                 f'{MIN_INSIDE_SHARE:g}{limit}): {reached}; lower '
-                                 '--min-smoothing, raise --max-overshoot or give more --trials')
-        params = {'paper': config.params,
-                  'tuned': tasks[0].params(chosen['sihd2'].values),
-                  'kalman': tasks[1].params(chosen['kalman'].values)}
-        decision = decide(held + checking, params, quantities)
-        results = [compare(r, 'tuning', params) for r in searched]
-        results += [compare(r, 'held out', params) for r in held]
-        results += [compare(r, 'validation', params) for r in checking]
-        fronts = {m: search.pareto_front(p) for m, p in every.items()}
-        report_setup = {
-            'tuning_bags': [str(b) for b in args.bags],
-            'validation_bags': [str(b) for b in args.validate],
-            'reference': '/'.join(kinds), 'objective': args.objective or '+'.join(quantities),
-            'quantities': list(quantities), 'tuned_names': list(names),
-            'min_smoothing': args.min_smoothing, 'min_inside_share': MIN_INSIDE_SHARE,
-            'error_margin': args.error_margin, 'holdout': args.holdout,
-            'max_overshoot': args.max_overshoot, 'study': args.study, 'seed': args.seed,
-            'storage': args.storage and search.StorageSpec(args.storage).label,
-            'date': datetime.now(timezone.utc).strftime('%Y-%m-%dT%H:%M:%SZ'),
-        }
-        counts = {m: len(p) for m, p in every.items()}
-        flagged = warnings_of(results, decision)
-        if args.max_overshoot is not None and not any(r.reference.step_rows.size
-                                                      for r in searched):
-            flagged.insert(0, 'max_overshoot_unused: the reference has no step, so '
-                           '--max-overshoot constrained nothing')
-        choice = choose_estimator(args.estimator, results, quantities, args.min_smoothing,
-                                  decision.keep_tuned)
-        report = build_report(report_setup, params, chosen, fronts, counts, results, flagged,
-                              paper, decision, choice)
-        staging.mkdir()
-        written = params['tuned'] if decision.keep_tuned else config.params
-        (staging / 'tuned.yaml').write_text(tuned_yaml(config, written, params['kalman'],
-                                                       report, choice))
-        (staging / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
-        (staging / 'report.md').write_text(markdown(report))
-        if not args.no_plots:
-            from sihd_ros.tune import plots
-            figures = staging / 'figures'
-            figures.mkdir()
-            paper_point = search.Point(-1, *tasks[0].objectives(paper)[:2], True,
-                                       paper.as_dict(), {})
-            marks = {'paper': paper_point, 'tuned': chosen['sihd2'],
-                     'kalman': chosen['kalman']}
-            plots.pareto(every, fronts, marks, args.min_smoothing, figures)
-            for result in results:
-                plots.joint(result, figures)
-    _print_summary(report, args.out, not args.no_plots)
-    return args.out
+        outcome = tune(options, config)
+        write_outputs(outcome, staging, options.min_smoothing, not args.no_plots)
+    _print_summary(outcome.report, args.out, not args.no_plots)
+    out: Path = args.out
+    return out
 
 
-def _print_summary(report: dict, out: Path, figures: bool) -> None:
+def _print_summary(report: dict[str, Any], out: Path, figures: bool) -> None:
     """Print each bag's steady errors and smoothing ratios of the three methods."""
     for bag in report['bags']:
         print(f'{bag["bag"]} ({bag["role"]}, {bag["reference"]}):')

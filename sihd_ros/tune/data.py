@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+import functools
 import math
 from pathlib import Path
 import sys
@@ -65,7 +66,11 @@ from sihd_ros.replay.pipeline import fill_gaps, ReplayOptions
 from sihd_ros.replay.windows import advancing_clock, diop_window, row_times_ns, Sampling
 from sihd_ros.report_warnings import JOINT_ABSENT
 from sihd_ros.settings import EstimatorConfig
+from sihd_ros.tune.choices import DIOP_SPAN, HOLDOUT_SHARE
 from sihd_ros.tune.usability import JointInput, motion_checks, steady_checks, Usability
+
+#: Per quantity, (R, J) values.
+Curves = dict[str, np.ndarray]
 
 #: Seconds after the first sample left out of every figure.
 TRANSIENT = 1.0
@@ -85,12 +90,9 @@ REST_LEAD = 0.5
 MIN_REST = 1.0
 #: Moving-average window (s) of the roughness measure.
 ROUGHNESS_WINDOW = 0.05
-#: Share of each recording's time held out of the search (0: none).
-HOLDOUT_SHARE = 0.25
 #: Target length (s) of a held-out block; blocks come in fours, the third held out.
 HOLDOUT_BLOCK = 5.0
-#: Diop et al. reference: the replay's window span (s) and degree (the paper's at 1 kHz).
-DIOP_SPAN = ReplayOptions.diop_span
+#: Diop et al. reference: the replay's degree (the paper's; the span: ``DIOP_SPAN``).
 DIOP_DEGREE = ReplayOptions.diop_degree
 
 
@@ -115,9 +117,10 @@ class Reference:
         own_error: Per quantity, (R, J) the reference's own estimated standard
             error (zero for the truth, the smoother's posterior σ); absent where
             unknown (a drive's velocity, Diop).
-        motion_detail: Per quantity, (R, J) the motion's own content above
+        motion_detail: Gives per quantity, (R, J), the motion's own content above
             1 / :data:`ROUGHNESS_WINDOW` Hz (from the truth, else the smoother),
-            which the roughness measure subtracts from an estimate's.
+            which the roughness measure subtracts from an estimate's (computed
+            on first use: only that measure needs it).
         held_out: (R,) bool, rows held out of the search.
         seconds: (R,) times of the rows (s from the first sample).
     """
@@ -133,14 +136,15 @@ class Reference:
     noise_kind: str
     level: dict[str, np.ndarray]
     own_error: dict[str, np.ndarray]
-    motion_detail: dict[str, np.ndarray]
+    motion_detail: Callable[[], Curves]
     held_out: np.ndarray
     seconds: np.ndarray
 
     @property
     def step_seconds(self) -> np.ndarray:
         """Times of the steps (s from the first sample): the last row before each."""
-        return self.seconds[self.step_rows - 1]
+        times: np.ndarray = self.seconds[self.step_rows - 1]
+        return times
 
 
 @dataclass(frozen=True)
@@ -197,15 +201,17 @@ def choose_reference(asked: str, path: Path, states: JointStates,
 class _Values(NamedTuple):
     """What a reference kind gives: rows, values, own error, and the motion curve.
 
-    ``motion`` is a smooth curve of the same motion (the truth itself, else the
-    smoother's fit): its content above 1 / :data:`ROUGHNESS_WINDOW` Hz is the
-    motion's, not noise, and the roughness measure leaves it out.
+    ``motion`` gives a smooth curve of the same motion (the truth itself, else
+    the smoother's fit): its content above 1 / :data:`ROUGHNESS_WINDOW` Hz is
+    the motion's, not noise, and the roughness measure leaves it out. Only that
+    measure calls it: a ``measured`` or ``diop`` reference fits the smoother
+    only for a recording without enough rest.
     """
 
     rows: np.ndarray
-    values: dict[str, np.ndarray]
-    own_error: dict[str, np.ndarray]
-    motion: dict[str, np.ndarray]
+    values: Curves
+    own_error: Curves
+    motion: Callable[[], Curves]
 
 
 def _reference_values(kind: str, states: JointStates, truth: Optional[GroundTruth],
@@ -221,22 +227,27 @@ def _reference_values(kind: str, states: JointStates, truth: Optional[GroundTrut
     """
     rows = np.arange(angles.shape[0])
     if kind == 'truth':
+        assert truth is not None  # choose_reference made sure
         common, rows, wanted = np.intersect1d(states.stamps_ns, truth.stamps_ns,
                                               return_indices=True)
         exact = {'velocity': truth.velocity[wanted], 'acceleration': truth.acceleration[wanted]}
         zero = np.zeros((rows.size, angles.shape[1]))
-        return _Values(rows, exact, {key: zero for key in QUANTITIES}, exact)
-    fitted = smooth(angles, steps, reset)
-    # Samples the estimators skip (--skip-stale) have no smoothed state: the
-    # curve between the taken ones stands in, as Diop fills them.
-    smoothed = {'velocity': _between(seconds, fitted.velocity),
-                'acceleration': _between(seconds, fitted.acceleration)}
+        return _Values(rows, exact, {key: zero for key in QUANTITIES}, lambda: exact)
+    fit = functools.cache(lambda: smooth(angles, steps, reset))
+
+    @functools.cache
+    def smoothed() -> Curves:
+        # Samples the estimators skip (--skip-stale) have no smoothed state: the
+        # curve between the taken ones stands in, as Diop fills them.
+        return {'velocity': _between(seconds, fit().velocity),
+                'acceleration': _between(seconds, fit().acceleration)}
+
     if kind == 'smoother':
-        return _Values(rows, smoothed, {'velocity': _between(seconds, fitted.velocity_std),
-                                        'acceleration': _between(seconds,
-                                                                 fitted.acceleration_std)},
-                       smoothed)
+        return _Values(rows, smoothed(), {
+            'velocity': _between(seconds, fit().velocity_std),
+            'acceleration': _between(seconds, fit().acceleration_std)}, smoothed)
     if kind == 'measured':
+        assert states.motor_velocities is not None  # choose_reference made sure
         return _Values(rows, {'velocity': states.motor_velocities / config.gear_ratio}, {},
                        smoothed)
     sampling = Sampling.of(states.stamps_ns, config.sample_period)  # zero stamps: row times
@@ -249,7 +260,7 @@ def _reference_values(kind: str, states: JointStates, truth: Optional[GroundTrut
     else:
         centred = diop(filled, sampling.median, window, DIOP_DEGREE, 'center')
     return _Values(rows, {'velocity': centred.velocity, 'acceleration': centred.acceleration},
-                   {}, {key: value[rows] for key, value in smoothed.items()})
+                   {}, lambda: {key: value[rows] for key, value in smoothed().items()})
 
 
 def _between(seconds: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -368,8 +379,8 @@ def reference_rules(kind: str, found: _Values, seconds: np.ndarray, step: float,
     still = finite & (speed < REST_FRACTION * np.maximum(peak, 1e-300))
     rest = _settled(still, int(round(REST_SETTLE / spacing)),
                     int(round(REST_LEAD / spacing))) & steady
-    motion_detail = {key: found.motion[key] - moving_average(found.motion[key], spacing)
-                     for key in found.motion}
+    motion_detail = functools.cache(lambda: {
+        key: curve - moving_average(curve, spacing) for key, curve in found.motion().items()})
     return Reference(kind, rows, values, scored, steady, rest, step_rows, step_jumps,
                      noise_kind_of(rest[:, chosen], spacing), level, found.own_error,
                      motion_detail, held_out_rows(t, holdout), t), spacing
@@ -381,7 +392,9 @@ def noise_kind_of(rest: np.ndarray, spacing: float) -> str:
 
 
 @jit
-def error_sums(estimate, rows, reference, scored, steady, squares, counts):
+def error_sums(estimate: np.ndarray, rows: np.ndarray, reference: np.ndarray,
+               scored: np.ndarray, steady: np.ndarray, squares: np.ndarray,
+               counts: np.ndarray) -> None:
     """Add squared errors of the finite (scored, steady) samples per joint, in place.
 
     Args:
@@ -410,7 +423,8 @@ def error_sums(estimate, rows, reference, scored, steady, squares, counts):
 
 
 @jit
-def deviation_sums(estimate, rows, level, chosen, sums):
+def deviation_sums(estimate: np.ndarray, rows: np.ndarray, level: np.ndarray,
+                   chosen: np.ndarray, sums: np.ndarray) -> None:
     """Add count, sum and sum of squares of ``estimate - level`` where chosen, per joint.
 
     Args:
@@ -444,12 +458,15 @@ def noise_of(values: np.ndarray, key: str, reference: Reference, step: float
         deviation_sums(values, reference.rows, reference.level[key], reference.rest, sums)
         with np.errstate(invalid='ignore', divide='ignore'):
             mean = sums[1] / sums[0]
-            return np.sqrt(np.maximum(sums[2] / sums[0] - mean * mean, 0.0))
+            deviation: np.ndarray = np.sqrt(np.maximum(sums[2] / sums[0] - mean * mean, 0.0))
+        return deviation
     detail = ((values - moving_average(values, step))[reference.rows]
-              - reference.motion_detail[key])
+              - reference.motion_detail()[key])
     keep = reference.scored & np.isfinite(detail)
     with np.errstate(invalid='ignore'):
-        return np.sqrt((np.where(keep, detail, 0.0) ** 2).sum(axis=0) / keep.sum(axis=0))
+        roughness: np.ndarray = np.sqrt((np.where(keep, detail, 0.0) ** 2).sum(axis=0)
+                                        / keep.sum(axis=0))
+    return roughness
 
 
 def moving_average(values: np.ndarray, spacing: float) -> np.ndarray:

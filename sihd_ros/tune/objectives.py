@@ -10,9 +10,12 @@ squared errors; the smoothing ratio of several bags is the worst one.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+import functools
 import math
-from typing import Mapping, Optional, Sequence, Union
+import os
+from typing import Mapping, Optional, Sequence, TypeVar, Union
 
 import numpy as np
 
@@ -27,6 +30,8 @@ from sihd_ros.tune.data import error_sums, noise_of, Recording
 
 Params = Union[CascadeParams, KalmanParams]
 #: Step (s) the smoothing ratio is normalised to: CRAFT's 1 kHz.
+#: A smoothing ratio, or an array of them.
+Ratio = TypeVar('Ratio', float, np.ndarray)
 NORMAL_STEP = 1e-3
 #: Backward difference's noise over that of a filter of a fixed bandwidth
 #: grows as h^-p: white angle noise σ gives √2·σ/h (velocity) and √6·σ/h²
@@ -34,13 +39,14 @@ NORMAL_STEP = 1e-3
 SMOOTHING_EXPONENT = {'velocity': 1.5, 'acceleration': 2.5}
 
 
-def normalised_smoothing(ratio, quantity: str, step: float):
+def normalised_smoothing(ratio: Ratio, quantity: str, step: float) -> Ratio:
     """Return a smoothing ratio at median step ``step`` (s) as it would read at 1 kHz.
 
     The same physical noise bandwidth gives the same figure at any rate; at
     1 kHz it is the ratio itself.
     """
-    return ratio * (step / NORMAL_STEP) ** SMOOTHING_EXPONENT[quantity]
+    factor: float = (step / NORMAL_STEP) ** SMOOTHING_EXPONENT[quantity]
+    return ratio * factor
 
 
 def relative_error(steady: Mapping[str, float], paper: Mapping[str, float],
@@ -61,9 +67,43 @@ def run_method(recording: Recording, params: Params
     """
     if isinstance(params, KalmanParams):
         return kalman(recording.angles, recording.steps, params, recording.reset), None
-    cascade = Cascade(params, len(recording.joint_names))
-    estimate = cascade.run(recording.angles, recording.steps, recording.reset)
-    return estimate, inside_shares(cascade.inside_count, recording.stepped)
+    parts = list(_threads().map(lambda joints: _cascade_part(recording, params, joints),
+                                _joint_groups(len(recording.joint_names))))
+    estimate = Estimate(*(np.concatenate([getattr(e, key) for e, _ in parts], axis=1)
+                          for key in ('position', 'velocity', 'acceleration')))
+    counts = np.concatenate([count for _, count in parts])
+    return estimate, inside_shares(counts, recording.stepped)
+
+
+def _cascade_part(recording: Recording, params: CascadeParams, joints: slice
+                  ) -> tuple[Estimate, np.ndarray]:
+    """Run the cascade over some joints of a recording; returns its inside counts too."""
+    cascade = Cascade(params, joints.stop - joints.start)
+    estimate = cascade.run(recording.angles[:, joints], recording.steps[:, joints],
+                           recording.reset[:, joints])
+    return estimate, cascade.inside_count
+
+
+def _joint_groups(n_joints: int) -> list[slice]:
+    """Split the joints in contiguous groups, one per usable core."""
+    parts = max(1, min(n_joints, len(os.sched_getaffinity(0))))
+    bounds = np.linspace(0, n_joints, parts + 1).round().astype(int)
+    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+@functools.cache
+def _pool(process: int) -> ThreadPoolExecutor:
+    return ThreadPoolExecutor(len(os.sched_getaffinity(0)), thread_name_prefix='sihd_trial')
+
+
+def _threads() -> ThreadPoolExecutor:
+    """Return this process's pool of threads for a trial's joints.
+
+    The joints are independent and the compiled kernel releases the GIL, so a
+    trial's result does not depend on the split. One pool per process: a
+    forked worker (``--jobs``) has none of its parent's threads.
+    """
+    return _pool(os.getpid())
 
 
 def angle_variance(recordings: Sequence[Recording]) -> float:
@@ -226,7 +266,7 @@ def joint_lags(recording: Recording, estimate: Estimate, max_lag: float = 1.0
     reference = recording.reference
     speed = np.where(reference.scored, np.abs(reference.values['velocity']), 0.0)
     still = np.nan_to_num(speed).max(axis=0, initial=0.0) < REST_SPEED
-    lags = {}
+    lags: dict[str, list[Lag]] = {}
     for key, values in reference.values.items():
         at_rows = getattr(estimate, key)[reference.rows]
         lags[key] = []

@@ -8,7 +8,8 @@ from typing import Sequence
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402 - the backend must be chosen first
+from matplotlib.figure import Figure  # noqa: E402 - the backend must be chosen first
+import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sihd_ros.replay.methods import UNITS  # noqa: E402
@@ -94,7 +95,7 @@ def joint(result: BagResult, out: Path, j: int = 0, zoom: float = 1.5) -> Path:
     return _save(figure, out / f'{recording.bag.name}_{name}.png')
 
 
-def _save(figure, path: Path) -> Path:
+def _save(figure: Figure, path: Path) -> Path:
     figure.tight_layout()
     figure.savefig(path, dpi=90)
     plt.close(figure)

@@ -81,8 +81,10 @@ def _steps(recording: Recording, estimate: Estimate) -> list[dict[str, Any]]:
 
 def compare(recording: Recording, role: str, params: dict[str, Any]) -> BagResult:
     """Run paper, tuned and Kalman over one bag and gather per-joint figures."""
-    estimates, joints, summary = {}, {name: {} for name in recording.joint_names}, {}
-    steps = {}
+    estimates: dict[str, Estimate] = {}
+    joints: dict[str, dict[str, Any]] = {name: {} for name in recording.joint_names}
+    summary: dict[str, Summary] = {}
+    steps: dict[str, list[dict[str, Any]]] = {}
     for method, chosen in params.items():
         estimate, shares = run_method(recording, chosen)
         figures = score(recording, estimate, shares)
@@ -91,7 +93,7 @@ def compare(recording: Recording, role: str, params: dict[str, Any]) -> BagResul
         estimates[method] = estimate
         steps[method] = _steps(recording, estimate)
         for j, name in enumerate(recording.joint_names):
-            entry = {}
+            entry: dict[str, Any] = {}
             for key in figures.squares:
                 squares, counts = figures.squares[key][:, j], figures.counts[key][:, j]
                 with np.errstate(invalid='ignore', divide='ignore'):

@@ -27,11 +27,13 @@ least noisy admissible trial whose error is within ``margin`` of the least.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+import functools
 import math
 import multiprocessing
 from pathlib import Path
 import time
-from typing import Any, Callable, Mapping, Optional, Sequence
+from types import ModuleType
+from typing import Any, Callable, Mapping, Optional, Sequence, TYPE_CHECKING
 import warnings
 
 from sihd_ros.estimation import CascadeParams
@@ -41,40 +43,75 @@ from sihd_ros.tune.choices import ALL
 from sihd_ros.tune.data import Recording
 from sihd_ros.tune.objectives import evaluate, Params, relative_error, Summary
 
+if TYPE_CHECKING:  # Optuna is imported when a search runs
+    from optuna.storages import BaseStorage
+    from optuna.study import Study
+    from optuna.trial import FrozenTrial, Trial
+
 OPTUNA_HINT = "sihd_tune needs Optuna: pip install 'optuna>=5,<6'"
-#: How each tunable name is sampled: (kind, low, high), in units that mean the
-#: same at every rate (measured at 30 Hz–1 kHz: README, Tuning):
+
+
+@dataclass(frozen=True)
+class Range:
+    """How one tunable name is sampled: a kind, and the range of the sampled quantity.
+
+    Attributes:
+        kind: ``linear`` or ``log`` (the value itself); ``rate``: θ through
+            (1 − θ)/h (1/s); ``rate2``: θ through (1 − θ)/h² (1/s²);
+            ``relative``: λ through λ·h/(1 − θ) of the θ named by ``of``;
+            ``bandwidth``: the Kalman q through (q/(r·h))^(1/6) (rad/s).
+        low, high: The sampled quantity's range (log-uniform but ``linear``).
+        of: The θ a ``relative`` λ is sampled against.
+    """
+
+    kind: str
+    low: float
+    high: float
+    of: Optional[str] = None
+
+
+#: How each tunable name is sampled, in units that mean the same at every rate
+#: (a dense-search study at 30 Hz–1 kHz: README, Tuning):
 #:
-#: * ``rate``: θ through (1 − θ)/h, log-uniform in 1/s. Inside its first
-#:   projector domain a stage corrects z1 by (1 − θ)·e per step, a gain per
-#:   second of (1 − θ)/h: the optima fall at 5–11 /s (velocity) at every rate;
-#:   1 − θ stays ≤ :data:`MAX_ONE_MINUS_THETA`, and the range holds eq. 32
-#:   (θ2 = 0.999 is 0.03 /s at 30 Hz).
-#: * ``log``: log-uniform; the λ of the explicit branch act as continuous-time
-#:   gains (λ2 optima 1e2–3e3 at every rate), λ1 and λ3 only have to keep the
-#:   first domain.
-#: * ``linear``: uniform.
+#: * θa through (1 − θa)/h: inside its first projector domain a stage corrects
+#:   z1 by (1 − θa)·e per step, a gain per second of (1 − θa)/h; the velocity
+#:   optima fall at 5–11 /s at every rate. 1 − θ stays ≤
+#:   :data:`MAX_ONE_MINUS_THETA`; the range holds eq. 32 (θ2 = 0.999 is
+#:   0.03 /s at 30 Hz).
+#: * θ1b through (1 − θ1b)/h²: inside the second domain the z2 correction is
+#:   (1 − θb)·e/h, a loop gain ω² of (1 − θb)/h²; optima 355–1730 /s² at every
+#:   rate. Searched apart from θ1 (eq. 27 names two): at 30 Hz the optimum
+#:   wants 1 − θ1b ≈ 1.9 (1 − θ1), and the velocity error falls 2.8×.
+#: * λ1, λ3 relative to their stage's (1 − θa)/h: at λ·h/(1 − θa) ≥ ≈1 the
+#:   first domain holds and λ has no effect at all, below it the explicit branch
+#:   acts; the same figure at every rate.
+#: * λ2, λ4 absolute: they act as continuous-time gains (λ2 optima ≈ 1e3 at
+#:   every rate).
 SIHD_SPACE = {
-    'alpha': ('linear', 0.5, 0.999),
-    'mu': ('log', 0.1, 10.0),
-    'lambda_1': ('log', 1.0, 1e6),
-    'lambda_2': ('log', 1.0, 1e6),
-    'theta_1': ('rate', 0.01, 1000.0),
-    'theta_1b': ('rate', 0.01, 1000.0),
-    'lambda_3': ('log', 1.0, 1e6),
-    'lambda_4': ('log', 1.0, 1e6),
-    'theta_2': ('rate', 0.01, 1000.0),
-    'theta_2b': ('rate', 0.01, 1000.0),
+    'alpha': Range('linear', 0.5, 0.999),
+    'mu': Range('log', 0.1, 10.0),
+    'theta_1': Range('rate', 0.01, 1000.0),
+    'theta_1b': Range('rate2', 1.0, 1e5),
+    'lambda_1': Range('relative', 1.0, 1e5, of='theta_1'),
+    'lambda_2': Range('log', 10.0, 1e6),
+    'theta_2': Range('rate', 0.01, 1000.0),
+    'theta_2b': Range('rate', 0.01, 1000.0),
+    'lambda_3': Range('relative', 0.3, 1e5, of='theta_2'),
+    'lambda_4': Range('log', 1.0, 1e5),
 }
 #: The Kalman baseline's jerk density q (rad²/s⁵) through its bandwidth
 #: ω = (q / (r·h))^(1/6) rad/s (the angle noise density r·h), log-uniform, at
 #: most π/h; r is estimated from the data. The optima fall at 19–37 rad/s.
-KALMAN_SPACE = {'jerk_density': ('bandwidth', 0.3, 3000.0)}
+KALMAN_SPACE = {'jerk_density': Range('bandwidth', 3.0, 300.0)}
 #: Largest 1 − θ sampled (θ ≥ 0.05).
 MAX_ONE_MINUS_THETA = 0.95
 #: Starting points tried first: eq. 32 itself and the one-number hand changes
-#: of the design notes §8 (θ1 = 0.995; θ2 = 0.99).
-HAND_POINTS = ({}, {'theta_1': 0.995}, {'theta_1': 0.995, 'theta_2': 0.99})
+#: of the design notes §8 (θ1 = 0.995, both of its projectors; θ2 = 0.99).
+HAND_POINTS: tuple[dict[str, float], ...] = ({}, {'theta_1': 0.995},
+                                             {'theta_1': 0.995, 'theta_2': 0.99})
+#: Optuna's name of each kind's sampled quantity, from the parameter's name.
+_KEYS = {'rate': '(1-{name})/h', 'rate2': '(1-{name})/h^2', 'bandwidth': 'bandwidth',
+         'relative': '{name}*h/(1-{of})'}
 
 
 @dataclass(frozen=True)
@@ -83,9 +120,10 @@ class Dimension:
 
     Attributes:
         name: The parameter.
-        kind: See :data:`SIHD_SPACE` and :data:`KALMAN_SPACE`.
+        kind: See :class:`Range`.
         key: Optuna's name of the sampled quantity.
         low, high: Its range (rate bounds applied).
+        of: The θ of a ``relative`` λ.
     """
 
     name: str
@@ -93,44 +131,56 @@ class Dimension:
     key: str
     low: float
     high: float
+    of: Optional[str] = None
 
     @property
     def log(self) -> bool:
         """Whether the quantity is sampled log-uniformly."""
         return self.kind != 'linear'
 
-    def value(self, sampled: float, step: float, angle_variance: float) -> float:
-        """Return the parameter's value of a sampled quantity."""
+    def value(self, sampled: float, step: float, angle_variance: float,
+              theta: float = math.nan) -> float:
+        """Return the parameter's value of a sampled quantity (``theta``: the θ of ``of``)."""
         if self.kind == 'rate':
             return 1.0 - sampled * step
+        if self.kind == 'rate2':
+            return 1.0 - sampled * step * step
+        if self.kind == 'relative':
+            return sampled * (1.0 - theta) / step
         if self.kind == 'bandwidth':
-            return sampled ** 6 * angle_variance * step
+            return float(sampled ** 6 * angle_variance * step)
         return sampled
 
-    def sampled(self, value: float, step: float, angle_variance: float) -> float:
+    def sampled(self, value: float, step: float, angle_variance: float,
+                theta: float = math.nan) -> float:
         """Return the sampled quantity of a parameter value (the inverse of :meth:`value`)."""
         if self.kind == 'rate':
             return (1.0 - value) / step
+        if self.kind == 'rate2':
+            return (1.0 - value) / (step * step)
+        if self.kind == 'relative':
+            return value * step / (1.0 - theta)
         if self.kind == 'bandwidth':
-            return (value / (angle_variance * step)) ** (1.0 / 6.0)
+            return float((value / (angle_variance * step)) ** (1.0 / 6.0))
         return value
 
 
-def dimensions(space: Mapping[str, tuple[str, float, float]], step: float
-               ) -> tuple[Dimension, ...]:
-    """Return the sampled dimensions of a space at a median sample step ``step`` (s)."""
+def dimensions(space: Mapping[str, Range], step: float) -> tuple[Dimension, ...]:
+    """Return the sampled dimensions of a space at a median sample step ``step`` (s).
+
+    A ``relative`` λ comes after the θ it is sampled against.
+    """
+    caps = {'rate': MAX_ONE_MINUS_THETA / step, 'rate2': MAX_ONE_MINUS_THETA / step ** 2,
+            'bandwidth': math.pi / step}
     out = []
-    for name, (kind, low, high) in space.items():
-        key = {'rate': f'(1-{name})/h', 'bandwidth': 'bandwidth'}.get(kind, name)
-        if kind == 'rate':
-            high = min(high, MAX_ONE_MINUS_THETA / step)
-        elif kind == 'bandwidth':
-            high = min(high, math.pi / step)
-        out.append(Dimension(name, kind, key, min(low, high), high))
+    for name, spec in sorted(space.items(), key=lambda item: item[1].kind == 'relative'):
+        high = min(spec.high, caps.get(spec.kind, math.inf))
+        key = _KEYS.get(spec.kind, '{name}').format(name=name, of=spec.of)
+        out.append(Dimension(name, spec.kind, key, min(spec.low, high), high, spec.of))
     return tuple(out)
 
 
-def import_optuna():
+def import_optuna() -> ModuleType:
     """Import Optuna, or raise ImportError saying what to install."""
     try:
         import optuna
@@ -166,7 +216,7 @@ def with_values(base: CascadeParams, values: Mapping[str, float]) -> CascadePara
 
 @dataclass(frozen=True)
 class Task:
-    """Everything a trial needs; picklable, so worker processes get it whole.
+    """Everything a trial needs; forked worker processes inherit it whole.
 
     Attributes:
         recordings: The tuning bags.
@@ -196,27 +246,56 @@ class Task:
     max_overshoot: Optional[float] = None
     start_point: bool = False
 
-    @property
+    @functools.cached_property
     def space(self) -> tuple[Dimension, ...]:
-        """The sampled dimensions."""
+        """The sampled dimensions, widened to hold the starting points.
+
+        Eq. 32's θ1b = 0.9 sits on the top of its range at 1 kHz, and a base
+        ``--params`` set may sit outside: a starting point must be a trial as given.
+        """
         if self.method == 'kalman':
             return dimensions(KALMAN_SPACE, self.step)
-        return dimensions({name: SIHD_SPACE[name] for name in self.names}, self.step)
+        space = dimensions({name: SIHD_SPACE[name] for name in self.names}, self.step)
+        starts = [self._sampled(space, point) for point in self.starting_points]
+        return tuple(replace(
+            d, low=min([d.low] + [s[d.key] for s in starts]),
+            high=max([d.high] + [s[d.key] for s in starts])) for d in space)
+
+    @property
+    def starting_points(self) -> tuple[dict[str, float], ...]:
+        """The :data:`HAND_POINTS` within the tuned names (SIHD-2), tried first."""
+        if self.method != 'sihd2':
+            return ()
+        return tuple(p for p in HAND_POINTS if set(p) <= set(self.names))
 
     def params(self, values: Mapping[str, float]) -> Params:
         """Parameters of a trial from its Optuna values."""
-        plain = {d.name: d.value(values[d.key], self.step, self.angle_variance)
-                 for d in self.space}
+        paper = self.base.to_paper()
+        plain: dict[str, float] = {}
+        for d in self.space:  # a relative λ after its θ
+            theta = plain.get(d.of, paper[d.of]) if d.of else math.nan
+            plain[d.name] = d.value(values[d.key], self.step, self.angle_variance, theta)
         if self.method == 'kalman':
             return KalmanParams(jerk_density=plain['jerk_density'],
                                 angle_variance=self.angle_variance)
         return with_values(self.base, plain)
 
-    def optuna_values(self, plain: Mapping[str, float]) -> dict[str, float]:
-        """Optuna values of a point given in parameter names (for enqueued trials)."""
+    def optuna_values(self, point: Mapping[str, float]) -> dict[str, float]:
+        """Optuna values of a point given in parameter names (for enqueued trials).
+
+        A θb the point does not give follows its θ, as in :func:`with_values`.
+        """
+        return self._sampled(self.space, point)
+
+    def _sampled(self, space: Sequence[Dimension], point: Mapping[str, float]
+                 ) -> dict[str, float]:
         paper = self.base.to_paper()
-        return {d.key: d.sampled(plain.get(d.name, paper.get(d.name)), self.step,
-                                 self.angle_variance) for d in self.space}
+        plain = {**paper, **point}
+        for stage in ('1', '2'):
+            if f'theta_{stage}' in point and f'theta_{stage}b' not in point:
+                plain[f'theta_{stage}b'] = point[f'theta_{stage}']
+        return {d.key: d.sampled(plain[d.name], self.step, self.angle_variance,
+                                 plain[d.of] if d.of else math.nan) for d in space}
 
     def objectives(self, summary: Summary
                    ) -> tuple[float, float, dict[str, float], list[float]]:
@@ -237,7 +316,7 @@ class Task:
                     [math.inf] * len(ratios))
         return error, noise, constraints, ratios
 
-    def __call__(self, trial) -> tuple[float, ...]:
+    def __call__(self, trial: Trial) -> tuple[float, ...]:
         """Run one trial (the Optuna objective): each quantity's error ratio, then noise.
 
         The search sees the quantities apart (so that it explores sets better in
@@ -286,9 +365,9 @@ class StorageSpec:
         except ArgumentError:
             return self.url
 
-    def _engine_kwargs(self) -> dict:
+    def _engine_kwargs(self) -> dict[str, Any]:
         # SQLite: wait for another process's write lock instead of failing at once.
-        return {'connect_args': {'timeout': 60}} if self.url.startswith('sqlite') else {}
+        return {'connect_args': {'timeout': 60}} if (self.url or '').startswith('sqlite') else {}
 
     def check(self) -> None:
         """Refuse, before any work, a URL that cannot work; the message says what to do.
@@ -338,31 +417,30 @@ class StorageSpec:
         finally:
             engine.dispose()
 
-    def connect(self, attempts: int = 10):
+    def connect(self, attempts: int = 10) -> Optional[BaseStorage]:
         """Return the storage argument of ``optuna.create_study``.
 
         Processes starting together race to create a new database's tables;
         the loser retries (the tables are there by then).
         """
-        optuna = import_optuna()
+        import_optuna()
+        from optuna.storages import JournalStorage, RDBStorage
+        from optuna.storages.journal import JournalFileBackend
         if self.journal is not None:
-            from optuna.storages.journal import JournalFileBackend
-            return optuna.storages.JournalStorage(JournalFileBackend(str(self.journal)))
+            return JournalStorage(JournalFileBackend(str(self.journal)))
         if self.url is None:
             return None
-        for attempt in range(attempts):
+        for attempt in range(attempts - 1):
             try:
-                return optuna.storages.RDBStorage(self.url,
-                                                  engine_kwargs=self._engine_kwargs())
+                return RDBStorage(self.url, engine_kwargs=self._engine_kwargs())
             except Exception:  # noqa: B902 - SQLAlchemy's errors of a concurrent creation
-                if attempt == attempts - 1:
-                    raise
                 time.sleep(0.2 * (attempt + 1))
+        return RDBStorage(self.url, engine_kwargs=self._engine_kwargs())
 
 
 def open_study(task: Task, spec: StorageSpec, name: str, setup: Mapping[str, Any],
-               seed: Optional[int], storage=None,
-               advance: Optional[Callable[[int], None]] = None) -> tuple[Any, int]:
+               seed: Optional[int], storage: Optional[BaseStorage] = None,
+               advance: Optional[Callable[[int], None]] = None) -> tuple[Study, int]:
     """Create or join a study; a joined one must have been made for the same setup.
 
     The process that creates a SIHD-2 study first runs the starting points
@@ -385,8 +463,7 @@ def open_study(task: Task, spec: StorageSpec, name: str, setup: Mapping[str, Any
     started = 0
     if known is None:
         study.set_user_attr('setup', dict(setup))
-        points = [p for p in HAND_POINTS if set(p) <= set(task.names)]
-        for point in points if task.method == 'sihd2' else ():
+        for point in task.starting_points:
             study.sampler = optuna.samplers.PartialFixedSampler(task.optuna_values(point),
                                                                 sampler)
             study.optimize(replace(task, start_point=True), n_trials=1,
@@ -399,13 +476,15 @@ def open_study(task: Task, spec: StorageSpec, name: str, setup: Mapping[str, Any
     return study, started
 
 
-def _callbacks(advance: Optional[Callable[[int], None]]) -> Optional[list]:
+def _callbacks(advance: Optional[Callable[[int], None]]
+               ) -> Optional[list[Callable[[Study, FrozenTrial], None]]]:
     return None if advance is None else [lambda study, trial: advance(1)]
 
 
 def work(jobs: Sequence[tuple[Task, str, int]], spec: StorageSpec,
          setup: Mapping[str, Any], seed: Optional[int],
-         advance: Optional[Callable[[int], None]] = None, storage=None) -> list:
+         advance: Optional[Callable[[int], None]] = None,
+         storage: Optional[BaseStorage] = None) -> list[Study]:
     """Run ``(task, study name, trials)`` in turn; returns the studies."""
     studies = []
     for task, name, trials in jobs:
@@ -423,7 +502,7 @@ def split(total: int, parts: int) -> list[int]:
 
 def run_workers(jobs: Sequence[tuple[Task, str, int]], spec: StorageSpec, processes: int,
                 setup: Mapping[str, Any], seed: Optional[int],
-                advance: Callable[[int], None]) -> list:
+                advance: Callable[[int], None]) -> list[Study]:
     """Run the jobs in ``processes`` local worker processes sharing ``spec``'s storage.
 
     Returns:
@@ -464,7 +543,7 @@ def run_workers(jobs: Sequence[tuple[Task, str, int]], spec: StorageSpec, proces
     return [optuna.load_study(study_name=name, storage=storage) for _, name, _ in jobs]
 
 
-def _finished(optuna, storage, names: Sequence[str]) -> int:
+def _finished(optuna: ModuleType, storage: Optional[BaseStorage], names: Sequence[str]) -> int:
     """Count the finished trials of the named studies."""
     return sum(sum(t.state.is_finished() for t in optuna.load_study(
         study_name=name, storage=storage).get_trials(deepcopy=False)) for name in names)
@@ -488,7 +567,7 @@ class Point:
         return share is not None and share < MIN_INSIDE_SHARE
 
 
-def points(study) -> list[Point]:
+def points(study: Study) -> list[Point]:
     """Return the finished trials of a study."""
     out = []
     for trial in study.get_trials(deepcopy=False):

@@ -7,8 +7,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sihd_ros.estimation import Estimate
+from sihd_ros.estimation import Cascade, CascadeParams, Estimate
+from sihd_ros.estimation.domains import inside_shares
 from sihd_ros.settings import load_config
+from sihd_ros.tune import objectives
 from sihd_ros.tune.data import prepare, ROUGHNESS_WINDOW
 from sihd_ros.tune.objectives import joint_lags, score
 
@@ -66,7 +68,7 @@ def test_roughness_window_is_in_samples_of_the_estimate(bag_factory, tmp_path) -
     # The sine alone: no motion detail to leave out (the next test checks that part).
     still = {key: np.zeros_like(value) for key, value in recording.reference.values.items()}
     recording = dataclasses.replace(recording, reference=dataclasses.replace(
-        recording.reference, motion_detail=still))
+        recording.reference, motion_detail=lambda: still))
     h, f, amplitude = 1e-3, 2.0, 0.1
     wave = amplitude * np.sin(2 * np.pi * f * recording.seconds)[:, None] * np.ones(8)
     noise = score(recording, Estimate(wave, wave, wave)).noise
@@ -86,5 +88,19 @@ def test_roughness_leaves_out_the_motion_itself(bag_factory, tmp_path) -> None:
                                       values['acceleration'])).noise
     assert np.all(exact['velocity'] < 1e-12)
     # The motion's own content above 20 Hz is real: without leaving it out it would count.
-    detail = recording.reference.motion_detail['acceleration']
+    detail = recording.reference.motion_detail()['acceleration']
     assert np.sqrt(np.mean(detail[recording.reference.scored] ** 2)) > 1e-4
+
+
+@pytest.mark.parametrize('groups', [[slice(0, 8)], [slice(0, 3), slice(3, 8)],
+                                    [slice(j, j + 1) for j in range(8)]])
+def test_a_trial_split_over_threads_equals_one_cascade(recording, monkeypatch, groups) -> None:
+    """The joints run on threads in groups; the trial is the whole cascade's, bit for bit."""
+    params = CascadeParams.paper(theta_1=0.995, lambda_2=900.0)
+    whole = Cascade(params, len(recording.joint_names))
+    expected = whole.run(recording.angles, recording.steps, recording.reset)
+    monkeypatch.setattr(objectives, '_joint_groups', lambda n_joints: groups)
+    estimate, shares = objectives.run_method(recording, params)
+    for key in ('position', 'velocity', 'acceleration'):
+        np.testing.assert_array_equal(getattr(estimate, key), getattr(expected, key))
+    np.testing.assert_array_equal(shares, inside_shares(whole.inside_count, recording.stepped))

@@ -12,28 +12,52 @@ import pytest
 
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.settings import load_config
+from sihd_ros.tune.choices import ALL
 from sihd_ros.tune.cli import main
 from sihd_ros.tune.data import held_out_rows, part, prepare
 from sihd_ros.tune.decision import decide
 from sihd_ros.tune.objectives import evaluate, normalised_smoothing
-from sihd_ros.tune.search import dimensions, KALMAN_SPACE, SIHD_SPACE
+from sihd_ros.tune.search import (dimensions, HAND_POINTS, KALMAN_SPACE, SIHD_SPACE, Task,
+                                  with_values)
 
 ROOT = Path(__file__).resolve().parents[2]
 REAL = ROOT / 'bags' / 'real'
 
 
 def test_dimensions_sample_rates_and_bandwidths() -> None:
-    """θ through (1 − θ)/h, q through (q/(r·h))^(1/6); both inverse maps agree; caps."""
+    """θ through (1 − θ)/h or /h², λ1 through λ1·h/(1 − θ1), q through its bandwidth; caps."""
     for step in (1e-3, 1e-2, 1 / 30):
-        theta = next(d for d in dimensions(SIHD_SPACE, step) if d.name == 'theta_1')
+        space = {d.name: d for d in dimensions(SIHD_SPACE, step)}
+        theta = space['theta_1']
         assert theta.high == pytest.approx(min(1000.0, 0.95 / step))
         assert theta.value(7.5, step, 1.0) == pytest.approx(1 - 7.5 * step)
         assert theta.sampled(theta.value(7.5, step, 1.0), step, 1.0) == pytest.approx(7.5)
+        second = space['theta_1b']
+        assert second.high == pytest.approx(min(1e5, 0.95 / step ** 2))
+        assert second.value(500.0, step, 1.0) == pytest.approx(1 - 500.0 * step ** 2)
+        gain = space['lambda_1']
+        assert gain.of == 'theta_1'
+        assert gain.value(3.0, step, 1.0, 0.99) == pytest.approx(3.0 * 0.01 / step)
+        assert gain.sampled(gain.value(3.0, step, 1.0, 0.99), step, 1.0, 0.99) == \
+            pytest.approx(3.0)
         (kalman,) = dimensions(KALMAN_SPACE, step)
-        assert kalman.high == pytest.approx(min(3000.0, math.pi / step))
+        assert kalman.high == pytest.approx(min(300.0, math.pi / step))
         q = kalman.value(30.0, step, 6e-8)
         assert (q / (6e-8 * step)) ** (1 / 6) == pytest.approx(30.0)
         assert kalman.sampled(q, step, 6e-8) == pytest.approx(30.0)
+
+
+@pytest.mark.parametrize('step', [1e-3, 1e-2, 1 / 30])
+def test_the_starting_points_are_inside_the_ranges_and_map_back(step: float) -> None:
+    """Eq. 32 and the hand changes map to sampled values in range, and back to themselves."""
+    task = Task((), 'sihd2', ALL, CascadeParams.paper(), 1.0, ('velocity',), {}, 0.0, step)
+    for point in HAND_POINTS:
+        values = task.optuna_values(point)
+        for d in task.space:
+            assert d.low <= values[d.key] <= d.high, (point, d.key, values[d.key])
+        expected = with_values(CascadeParams.paper(), point).to_paper()
+        got = task.params(values).to_paper()
+        assert got == pytest.approx(expected, rel=1e-9)
 
 
 def test_smoothing_normalised_to_one_kilohertz() -> None:
