@@ -3,7 +3,8 @@
 The search sees the search rows of the tuning bags. The held-out rows of the
 same bags (:func:`~sihd_ros.tune.data.part`) and every ``--validate`` bag
 judge the chosen sets: pooled over them, each objective quantity's steady
-RMSE relative to eq. 32's, in one geometric mean as the search's error.
+RMSE relative to eq. 32's, the worst of them as the search's error (so the
+searched set is written only if it beats eq. 32 in every quantity there).
 """
 
 from __future__ import annotations

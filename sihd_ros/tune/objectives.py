@@ -51,11 +51,17 @@ def normalised_smoothing(ratio: Ratio, quantity: str, step: float) -> Ratio:
 
 def relative_error(steady: Mapping[str, float], paper: Mapping[str, float],
                    quantities: Sequence[str]) -> float:
-    """Geometric mean over ``quantities`` of steady RMSE / eq. 32's (inf if undefined)."""
+    """The largest over ``quantities`` of steady RMSE / eq. 32's (inf if undefined).
+
+    The worst quantity, not a mean: eq. 32's acceleration is so poor at low
+    rates that a mean let a set 18× better in acceleration pass with a velocity
+    no better than eq. 32's (100 Hz, 3× the encoder noise: it was 1.5× worse on
+    the held-out rows); the worst ratio makes the search improve both.
+    """
     ratios = [steady[k] / paper[k] for k in quantities]
     if not all(math.isfinite(r) and r > 0 for r in ratios):
         return math.inf
-    return math.exp(sum(math.log(r) for r in ratios) / len(ratios))
+    return max(ratios)
 
 
 def run_method(recording: Recording, params: Params

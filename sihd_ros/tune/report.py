@@ -18,8 +18,8 @@ from sihd_ros.report_warnings import markdown_lines, ReportWarning
 from sihd_ros.settings import EstimatorConfig, KALMAN_NAMES, SAME_THETA
 from sihd_ros.tune.data import MIN_REST, Recording
 from sihd_ros.tune.decision import Decision
-from sihd_ros.tune.objectives import (joint_lags, run_method, score, step_transients,
-                                      summarise, Summary)
+from sihd_ros.tune.objectives import (joint_lags, relative_error, run_method, score,
+                                      step_transients, summarise, Summary)
 from sihd_ros.tune.search import Point
 from sihd_ros.tune.usability import scored_names
 import yaml
@@ -186,8 +186,8 @@ def choose_estimator(option: str, results: Sequence[BagResult], quantities: Sequ
     set lost the held-out check, ``keep_tuned`` false) with the tuned Kalman
     filter on the data the search never saw: the held-out rows of the tuning
     bags and the ``--validate`` bags, else (``--holdout 0``, no ``--validate``)
-    the tuning bags. The error is the search's, the geometric mean over the
-    objective's quantities and the bags of the steady RMSE over eq. 32's; a
+    the tuning bags. The error is the search's, the worst over the objective's
+    quantities of the steady RMSE over eq. 32's, in a geometric mean over the bags; a
     method whose worst normalised smoothing ratio there falls under
     ``min_smoothing`` (the noise criterion both sets were chosen at) is chosen
     only when neither meets it.
@@ -202,10 +202,10 @@ def choose_estimator(option: str, results: Sequence[BagResult], quantities: Sequ
     methods = dict(ESTIMATOR_METHODS, **({} if keep_tuned else {'sihd2': 'paper'}))
     errors, smoothing = {}, {}
     for estimator, method in methods.items():
-        ratios = [r.summary[method].steady_rmse[k] / r.summary['paper'].steady_rmse[k]
-                  for r in held_out for k in quantities]
+        ratios = [relative_error(r.summary[method].steady_rmse, r.summary['paper'].steady_rmse,
+                                 quantities) for r in held_out]
         errors[estimator] = (math.exp(sum(math.log(x) for x in ratios) / len(ratios))
-                             if all(math.isfinite(x) and x > 0 for x in ratios) else math.inf)
+                             if all(math.isfinite(x) for x in ratios) else math.inf)
         # The worst ratio; NaN (no noise figure) does not meet the floor.
         smoothing[estimator] = min(-math.inf if math.isnan(x) else x for x in (
             r.summary[method].normalised_smoothing[k] for r in held_out for k in quantities))
@@ -224,7 +224,7 @@ def choose_estimator(option: str, results: Sequence[BagResult], quantities: Sequ
                                f'on {where} ({figures}); kept sihd2', role, errors)
     return EstimatorChoice(chosen, (
         f'--estimator best: {LABELS[methods[chosen]]} has the lower steady error '
-        f'on {where}, relative to eq. 32 (geometric mean over {", ".join(quantities)}): '
+        f'on {where}, relative to eq. 32 (worst of {", ".join(quantities)}, geometric mean over the bags): '
         f'{figures}{floor}'), role, errors)
 
 
@@ -290,7 +290,7 @@ def _held_out_lines(report: dict[str, Any]) -> list[str]:
     lines = ['## Held-out check', '',
              f'On the {report["holdout"]:.0%} of each tuning bag held out of the search'
              + (' and the --validate bags' if report['validation_bags'] else '')
-             + ' (steady RMSE pooled over joints; error: geometric mean relative to eq. 32):',
+             + ' (steady RMSE pooled over joints; error: the worst quantity relative to eq. 32):',
              '', '| method | ' + ' | '.join(f'{k[0]} steady RMSE ({UNITS[k]})'
                                             for k in report['quantities'])
              + ' | error vs eq. 32 |', '|---|' + '---|' * (len(report['quantities']) + 1)]

@@ -2,8 +2,8 @@
 
 Two objectives, both minimised and unit-free:
 
-* **error**: the geometric mean, over the objective's quantities, of the
-  steady RMSE (step windows left out) divided by eq. 32's on the same bags;
+* **error**: the largest, over the objective's quantities, of the steady
+  RMSE (step windows left out) divided by eq. 32's on the same bags;
 * **noise**: the largest, over those quantities and every joint and bag, of
   1 / the smoothing ratio normalised to 1 kHz (backward difference's noise
   over the method's, times (h / 1 ms)^1.5 for velocity, ^2.5 for
@@ -18,10 +18,13 @@ counts the noise) and (SIHD-2) both stages of every joint are inside the first
 projector domain for at least
 :data:`~sihd_ros.estimation.domains.MIN_INSIDE_SHARE` of the steps. Admissible
 are the feasible trials at least as good, in every objective quantity, as the
-best feasible starting point (eq. 32 and the hand changes of
-:data:`HAND_POINTS`, tried first): the search may not trade one quantity's
-accuracy for the other's against a set already known. The chosen set is the
-least noisy admissible trial whose error is within ``margin`` of the least.
+base set (eq. 32 unless ``--params`` says otherwise) and as the best feasible
+starting point (the base and the hand changes of :data:`HAND_POINTS`, tried
+first): the search may not trade one quantity's accuracy for the other's
+against a set already known (at 100 Hz with 3× the encoder noise the least
+error traded a worse velocity than eq. 32's for a 6× better acceleration).
+The chosen set is the least noisy admissible trial whose error is within
+``margin`` of the least.
 """
 
 from __future__ import annotations
@@ -57,11 +60,12 @@ class Range:
 
     Attributes:
         kind: ``linear`` or ``log`` (the value itself); ``rate``: θ through
-            (1 − θ)/h (1/s); ``rate2``: θ through (1 − θ)/h² (1/s²);
+            (1 − θ)/h (1/s); ``ratio``: θb through (1 − θb)/(1 − θ) of the θ
+            named by ``of`` (1 − θb at most :data:`MAX_ONE_MINUS_THETA`);
             ``relative``: λ through λ·h/(1 − θ) of the θ named by ``of``;
             ``bandwidth``: the Kalman q through (q/(r·h))^(1/6) (rad/s).
         low, high: The sampled quantity's range (log-uniform but ``linear``).
-        of: The θ a ``relative`` λ is sampled against.
+        of: The θ a ``relative`` λ or a ``ratio`` θb is sampled against.
     """
 
     kind: str
@@ -78,10 +82,11 @@ class Range:
 #:   optima fall at 5–11 /s at every rate. 1 − θ stays ≤
 #:   :data:`MAX_ONE_MINUS_THETA`; the range holds eq. 32 (θ2 = 0.999 is
 #:   0.03 /s at 30 Hz).
-#: * θ1b through (1 − θ1b)/h²: inside the second domain the z2 correction is
-#:   (1 − θb)·e/h, a loop gain ω² of (1 − θb)/h²; optima 355–1730 /s² at every
-#:   rate. Searched apart from θ1 (eq. 27 names two): at 30 Hz the optimum
-#:   wants 1 − θ1b ≈ 1.9 (1 − θ1), and the velocity error falls 2.8×.
+#: * θ1b through (1 − θ1b)/(1 − θ1), log-uniform around 1 (θ1b = θ1): searched
+#:   apart from θ1 (eq. 27 names two), since at 30 Hz the optimum wants
+#:   1 − θ1b ≈ 1.9 (1 − θ1) and the velocity error falls 2.8×; near 1 elsewhere.
+#:   As a ratio it leaves θ1's own optimum where it is (sampled absolutely, as
+#:   (1 − θ1b)/h², it moved it and lost at 100 Hz).
 #: * λ1, λ3 relative to their stage's (1 − θa)/h: at λ·h/(1 − θa) ≥ ≈1 the
 #:   first domain holds and λ has no effect at all, below it the explicit branch
 #:   acts; the same figure at every rate.
@@ -91,7 +96,7 @@ SIHD_SPACE = {
     'alpha': Range('linear', 0.5, 0.999),
     'mu': Range('log', 0.1, 10.0),
     'theta_1': Range('rate', 0.01, 1000.0),
-    'theta_1b': Range('rate2', 1.0, 1e5),
+    'theta_1b': Range('ratio', 0.2, 5.0, of='theta_1'),
     'lambda_1': Range('relative', 1.0, 1e5, of='theta_1'),
     'lambda_2': Range('log', 10.0, 1e6),
     'theta_2': Range('rate', 0.01, 1000.0),
@@ -110,8 +115,8 @@ MAX_ONE_MINUS_THETA = 0.95
 HAND_POINTS: tuple[dict[str, float], ...] = ({}, {'theta_1': 0.995},
                                              {'theta_1': 0.995, 'theta_2': 0.99})
 #: Optuna's name of each kind's sampled quantity, from the parameter's name.
-_KEYS = {'rate': '(1-{name})/h', 'rate2': '(1-{name})/h^2', 'bandwidth': 'bandwidth',
-         'relative': '{name}*h/(1-{of})'}
+_KEYS = {'rate': '(1-{name})/h', 'bandwidth': 'bandwidth',
+         'relative': '{name}*h/(1-{of})', 'ratio': '(1-{name})/(1-{of})'}
 
 
 @dataclass(frozen=True)
@@ -143,10 +148,10 @@ class Dimension:
         """Return the parameter's value of a sampled quantity (``theta``: the θ of ``of``)."""
         if self.kind == 'rate':
             return 1.0 - sampled * step
-        if self.kind == 'rate2':
-            return 1.0 - sampled * step * step
         if self.kind == 'relative':
             return sampled * (1.0 - theta) / step
+        if self.kind == 'ratio':
+            return max(1.0 - sampled * (1.0 - theta), 1.0 - MAX_ONE_MINUS_THETA)
         if self.kind == 'bandwidth':
             return float(sampled ** 6 * angle_variance * step)
         return sampled
@@ -156,10 +161,10 @@ class Dimension:
         """Return the sampled quantity of a parameter value (the inverse of :meth:`value`)."""
         if self.kind == 'rate':
             return (1.0 - value) / step
-        if self.kind == 'rate2':
-            return (1.0 - value) / (step * step)
         if self.kind == 'relative':
             return value * step / (1.0 - theta)
+        if self.kind == 'ratio':
+            return (1.0 - value) / (1.0 - theta)
         if self.kind == 'bandwidth':
             return float((value / (angle_variance * step)) ** (1.0 / 6.0))
         return value
@@ -170,10 +175,9 @@ def dimensions(space: Mapping[str, Range], step: float) -> tuple[Dimension, ...]
 
     A ``relative`` λ comes after the θ it is sampled against.
     """
-    caps = {'rate': MAX_ONE_MINUS_THETA / step, 'rate2': MAX_ONE_MINUS_THETA / step ** 2,
-            'bandwidth': math.pi / step}
+    caps = {'rate': MAX_ONE_MINUS_THETA / step, 'bandwidth': math.pi / step}
     out = []
-    for name, spec in sorted(space.items(), key=lambda item: item[1].kind == 'relative'):
+    for name, spec in sorted(space.items(), key=lambda item: item[1].of is not None):
         high = min(spec.high, caps.get(spec.kind, math.inf))
         key = _KEYS.get(spec.kind, '{name}').format(name=name, of=spec.of)
         out.append(Dimension(name, spec.kind, key, min(spec.low, high), high, spec.of))
@@ -232,6 +236,7 @@ class Task:
         max_overshoot: Largest velocity overshoot at a step, over the jump, of a
             feasible trial (None: no limit).
         start_point: Trials are starting points (marked so in their attributes).
+        base_point: The starting point is the base set itself.
     """
 
     recordings: tuple[Recording, ...]
@@ -245,6 +250,7 @@ class Task:
     step: float
     max_overshoot: Optional[float] = None
     start_point: bool = False
+    base_point: bool = False
 
     @functools.cached_property
     def space(self) -> tuple[Dimension, ...]:
@@ -321,14 +327,15 @@ class Task:
 
         The search sees the quantities apart (so that it explores sets better in
         one without being worse in the other); the front and the choice use
-        their geometric mean, stored as the ``error`` attribute.
+        the worst of them, stored as the ``error`` attribute.
         """
         values = {d.key: trial.suggest_float(d.key, d.low, d.high, log=d.log)
                   for d in self.space}
         summary = evaluate(self.recordings, self.params(values))
         error, noise, constraints, ratios = self.objectives(summary)
         for key, value in {**summary.as_dict(), 'error': error,
-                           'start_point': float(self.start_point)}.items():
+                           'start_point': float(self.start_point),
+                           'base_point': float(self.base_point)}.items():
             trial.set_user_attr(key, value if math.isfinite(value) else None)
         for key, value in constraints.items():
             trial.set_constraint(key, value)
@@ -466,7 +473,7 @@ def open_study(task: Task, spec: StorageSpec, name: str, setup: Mapping[str, Any
         for point in task.starting_points:
             study.sampler = optuna.samplers.PartialFixedSampler(task.optuna_values(point),
                                                                 sampler)
-            study.optimize(replace(task, start_point=True), n_trials=1,
+            study.optimize(replace(task, start_point=True, base_point=not point), n_trials=1,
                            callbacks=_callbacks(advance))
             started += 1
         study.sampler = sampler
@@ -608,9 +615,10 @@ def choose(candidates: Sequence[Point], quantities: Sequence[str], margin: float
     feasible = [p for p in candidates if p.feasible and not p.frozen]
     starts = [p for p in feasible if p.figures.get('start_point')]
     if starts:
-        best = min(starts, key=lambda p: (p.error, p.noise))
+        known = [min(starts, key=lambda p: (p.error, p.noise))]
+        known += [p for p in starts if p.figures.get('base_point')]
         feasible = [p for p in feasible
-                    if all(_steady(p, k) <= _steady(best, k) for k in quantities)]
+                    if all(_steady(p, k) <= _steady(s, k) for s in known for k in quantities)]
     if not feasible:
         return None
     least = min(p.error for p in feasible)

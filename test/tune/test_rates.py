@@ -25,7 +25,7 @@ REAL = ROOT / 'bags' / 'real'
 
 
 def test_dimensions_sample_rates_and_bandwidths() -> None:
-    """θ through (1 − θ)/h or /h², λ1 through λ1·h/(1 − θ1), q through its bandwidth; caps."""
+    """θ via (1 − θ)/h, θ1b via (1 − θ1b)/(1 − θ1), λ1 via λ1·h/(1 − θ1), q via ω; caps."""
     for step in (1e-3, 1e-2, 1 / 30):
         space = {d.name: d for d in dimensions(SIHD_SPACE, step)}
         theta = space['theta_1']
@@ -33,8 +33,10 @@ def test_dimensions_sample_rates_and_bandwidths() -> None:
         assert theta.value(7.5, step, 1.0) == pytest.approx(1 - 7.5 * step)
         assert theta.sampled(theta.value(7.5, step, 1.0), step, 1.0) == pytest.approx(7.5)
         second = space['theta_1b']
-        assert second.high == pytest.approx(min(1e5, 0.95 / step ** 2))
-        assert second.value(500.0, step, 1.0) == pytest.approx(1 - 500.0 * step ** 2)
+        assert second.of == 'theta_1'
+        assert second.value(1.9, step, 1.0, 0.9) == pytest.approx(1 - 1.9 * 0.1)
+        assert second.value(5.0, step, 1.0, 0.5) == pytest.approx(0.05)  # 1 − θ ≤ 0.95
+        assert second.sampled(0.81, step, 1.0, 0.9) == pytest.approx(1.9)
         gain = space['lambda_1']
         assert gain.of == 'theta_1'
         assert gain.value(3.0, step, 1.0, 0.99) == pytest.approx(3.0 * 0.01 / step)

@@ -7,6 +7,7 @@ import math
 import pytest
 
 from sihd_ros.estimation import CascadeParams
+from sihd_ros.tune.objectives import relative_error
 from sihd_ros.tune.search import ALL, choose, pareto_front, parse_tune, Point, with_values
 
 
@@ -48,3 +49,26 @@ def test_choice_never_worse_than_the_best_start_in_any_quantity() -> None:
               trial(3, 0.25, 0.09, 0.7)]
     assert choose(points, ('velocity', 'acceleration')).number == 3
     assert choose(points, ('acceleration',)).number == 2
+
+
+def test_choice_never_worse_than_the_base_set_in_any_quantity() -> None:
+    """A hand change may be the best start; the chosen set still beats eq. 32 in each quantity."""
+    def trial(number, error, velocity, acceleration, **marks):
+        figures = {'velocity_steady_rmse': velocity, 'acceleration_steady_rmse': acceleration,
+                   'min_share': 1.0, **marks}
+        return Point(number, error, 0.001, True, figures, {})
+    points = [trial(0, 1.0, 1.0, 1.0, start_point=1.0, base_point=1.0),
+              trial(1, 0.6, 2.0, 0.18, start_point=1.0),  # best start: slow, smooth
+              trial(2, 0.3, 1.2, 0.075),  # least error, but a worse velocity than eq. 32's
+              trial(3, 0.39, 0.9, 0.17)]
+    assert choose(points, ('velocity', 'acceleration')).number == 3
+
+
+def test_the_error_is_the_worst_quantity_relative_to_eq32() -> None:
+    paper = {'velocity': 0.02, 'acceleration': 2.0}
+    assert relative_error({'velocity': 0.019, 'acceleration': 0.1}, paper,
+                          ('velocity', 'acceleration')) == pytest.approx(0.95)
+    assert relative_error({'velocity': 0.01, 'acceleration': 0.1}, paper,
+                          ('acceleration',)) == pytest.approx(0.05)
+    assert relative_error({'velocity': math.nan, 'acceleration': 0.1}, paper,
+                          ('velocity', 'acceleration')) == math.inf
