@@ -51,7 +51,7 @@ def normalised_smoothing(ratio: Ratio, quantity: str, step: float) -> Ratio:
 
 def relative_error(steady: Mapping[str, float], paper: Mapping[str, float],
                    quantities: Sequence[str]) -> float:
-    """The largest over ``quantities`` of steady RMSE / eq. 32's (inf if undefined).
+    """Return the largest over ``quantities`` of steady RMSE / eq. 32's (inf if undefined).
 
     The worst quantity, not a mean: eq. 32's acceleration is so poor at low
     rates that a mean let a set 18× better in acceleration pass with a velocity

@@ -224,7 +224,8 @@ def choose_estimator(option: str, results: Sequence[BagResult], quantities: Sequ
                                f'on {where} ({figures}); kept sihd2', role, errors)
     return EstimatorChoice(chosen, (
         f'--estimator best: {LABELS[methods[chosen]]} has the lower steady error '
-        f'on {where}, relative to eq. 32 (worst of {", ".join(quantities)}, geometric mean over the bags): '
+        f'on {where}, relative to eq. 32 (worst of {", ".join(quantities)}, geometric '
+        'mean over the bags): '
         f'{figures}{floor}'), role, errors)
 
 
