@@ -17,7 +17,7 @@ from pathlib import Path
 import tempfile
 import time
 
-from sihd_ros.replay.methods import QUANTITIES
+from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.settings import load_config
 from sihd_ros.tune import data, search
 from sihd_ros.tune.choices import ALL

@@ -17,10 +17,11 @@ from pathlib import Path
 import sys
 from typing import Any, Callable, Iterator, Sequence
 
+from sihd_ros.analysis.quantities import cell, QUANTITIES
 from sihd_ros.bags.reader import BagError
 from sihd_ros.bags.writer import atomic_output, OutputExistsError
 from sihd_ros.replay.cli import default_output
-from sihd_ros.replay.methods import cell, LABELS, METHODS, QUANTITIES
+from sihd_ros.replay.methods import LABELS, METHODS
 
 #: Errors of bad input or options: reported without a traceback.
 EXPECTED_ERRORS = (BagError, ValueError, OutputExistsError, OSError)

@@ -14,16 +14,20 @@ from typing import Callable, Optional, TextIO
 
 import numpy as np
 
+from sihd_ros.analysis.diop_reference import DIOP_AT, DIOP_DEGREE, DIOP_SPAN, fit_diop
+from sihd_ros.analysis.errors import ErrorSums
+from sihd_ros.analysis.gaps import fill_gaps
+from sihd_ros.analysis.quantities import QUANTITIES
+from sihd_ros.analysis.sampling import advancing_clock, row_times_ns, Sampling
+from sihd_ros.analysis.windows import diop_window, sigma_window
 from sihd_ros.bags.codec import estimate_layouts
 from sihd_ros.bags.mcap_writer import MessageBlock
 from sihd_ros.bags.reader import GroundTruth, JointStates
 from sihd_ros.bags.writer import TYPESTORE, write_interleaved
-from sihd_ros.estimation import backward_difference, diop, Estimate
-from sihd_ros.estimation.diop import diop_resampled, window_offset
+from sihd_ros.estimation import backward_difference
+from sihd_ros.estimation.diop import window_offset
 from sihd_ros.estimator import Filter, FILTER_METHODS, WinchEstimator
-from sihd_ros.replay.methods import METHODS, QUANTITIES, REQUIRED
-from sihd_ros.replay.windows import (advancing_clock, diop_window, row_times_ns, Sampling,
-                                     sigma_window)
+from sihd_ros.replay.methods import METHODS, REQUIRED
 from sihd_ros.report_warnings import ReportWarning
 from sihd_ros.settings import EstimatorConfig
 
@@ -56,34 +60,10 @@ class ReplayOptions:
 
     window: Optional[tuple[float, float]] = None
     diop_window: Optional[int] = None
-    diop_degree: int = 4
-    diop_at: str = 'center'
-    diop_span: float = 2.0
+    diop_degree: int = DIOP_DEGREE
+    diop_at: str = DIOP_AT
+    diop_span: float = DIOP_SPAN
     methods: tuple[str, ...] = METHODS
-
-
-@dataclass
-class _Sums:
-    """Running sums of a difference: squares, count, max |·|."""
-
-    squares: np.ndarray
-    count: np.ndarray
-    largest: np.ndarray
-
-    @classmethod
-    def zeros(cls, n: int) -> _Sums:
-        return cls(np.zeros(n), np.zeros(n, dtype=np.int64), np.zeros(n))
-
-    def add(self, difference: np.ndarray) -> None:
-        finite = np.isfinite(difference)
-        values = np.where(finite, difference, 0.0)
-        self.squares += (values ** 2).sum(axis=0)
-        self.count += finite.sum(axis=0)
-        self.largest = np.maximum(self.largest, np.abs(values).max(axis=0, initial=0.0))
-
-    def rmse(self) -> np.ndarray:
-        with np.errstate(invalid='ignore', divide='ignore'):
-            return np.where(self.count > 0, np.sqrt(self.squares / self.count), np.nan)
 
 
 @dataclass
@@ -104,8 +84,8 @@ class ReplayData:
     diop_window: int
     warnings: list[ReportWarning] = field(default_factory=list)
     window_values: dict[tuple[str, str], list[np.ndarray]] = field(default_factory=dict)
-    agreement: dict[str, _Sums] = field(default_factory=dict)
-    truth_error: dict[tuple[str, str], _Sums] = field(default_factory=dict)
+    agreement: dict[str, ErrorSums] = field(default_factory=dict)
+    truth_error: dict[tuple[str, str], ErrorSums] = field(default_factory=dict)
     decimated: dict[str, list[np.ndarray]] = field(default_factory=dict)
     every: int = 1
     truth_every: int = 1
@@ -128,17 +108,6 @@ class ReplayData:
     def series(self, name: str) -> np.ndarray:
         """Return a decimated series over the whole bag."""
         return np.concatenate(self.decimated[name]) if name in self.decimated else None
-
-
-def fill_gaps(angles: np.ndarray) -> np.ndarray:
-    """Linearly interpolate NaN samples per joint (for the FIR references)."""
-    filled = angles.copy()
-    rows = np.arange(angles.shape[0])
-    for j in range(angles.shape[1]):
-        missing = ~np.isfinite(filled[:, j])
-        if missing.any() and not missing.all():
-            filled[missing, j] = np.interp(rows[missing], rows[~missing], filled[~missing, j])
-    return filled
 
 
 def _truth_rows(states: JointStates, truth: Optional[GroundTruth]) -> np.ndarray:
@@ -198,9 +167,9 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
     beside_node = dict(data.filters)  # fed the node's samples block by block
     data.filters[node_method] = estimator.filter
     for key in QUANTITIES:
-        data.agreement[key] = _Sums.zeros(n_joints)
+        data.agreement[key] = ErrorSums.zeros(n_joints)
         for method in data.methods:
-            data.truth_error[(key, method)] = _Sums.zeros(n_joints)
+            data.truth_error[(key, method)] = ErrorSums.zeros(n_joints)
     truth_rows = _truth_rows(states, truth)
     data.truth_every = max(1, -(-truth_rows.size // DECIMATED_ROWS))
     in_window = (seconds >= sigma[0]) & (seconds <= sigma[1])
@@ -228,11 +197,9 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
             low = int(np.searchsorted(clock, clock[start] - reach, 'left'))
             high = int(np.searchsorted(clock, clock[stop - 1] + reach, 'right'))
         filled = fill_gaps(states.motor_angles[low:high] / config.gear_ratio)
-        if sampling.uniform:
-            return beside.submit(diop, filled, diop_step, window, options.diop_degree,
-                                 options.diop_at), filled, low
-        return beside.submit(_diop_uneven, seconds[low:high], filled, increasing[low:high],
-                             diop_step, window, options), filled, low
+        advancing = None if increasing is None else increasing[low:high]
+        return beside.submit(fit_diop, seconds[low:high], filled, diop_step, window,
+                             options.diop_degree, options.diop_at, advancing), filled, low
 
     try:
         ahead = diop_block(0, min(n_rows, BLOCK_ROWS)) if n_rows else None
@@ -298,18 +265,6 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
         beside.shutdown()
         output.shutdown()
     return data
-
-
-def _diop_uneven(seconds: np.ndarray, filled: np.ndarray, increasing: np.ndarray,
-                 step: float, window: int, options: ReplayOptions) -> Estimate:
-    """Diop at the real stamps; NaN on rows whose stamp does not increase."""
-    out = [np.full(filled.shape, np.nan) for _ in range(3)]
-    if increasing.sum() > 1:
-        fit = diop_resampled(seconds[increasing], filled[increasing], step, window,
-                             options.diop_degree, options.diop_at)
-        for values, fitted in zip(out, (fit.position, fit.velocity, fit.acceleration)):
-            values[increasing] = fitted
-    return Estimate(*out)
 
 
 def _connections(writer) -> dict[str, object]:

@@ -12,8 +12,8 @@ import tempfile
 from typing import Optional, Sequence, TYPE_CHECKING
 
 # Light imports only: ``--help`` and the argument checks load no numpy, numba or rosbags.
+from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.bags.selection import add_joint_options, setting_overrides
-from sihd_ros.replay.methods import QUANTITIES
 from sihd_ros.tune.choices import ALL, REFERENCES
 
 if TYPE_CHECKING:

@@ -51,18 +51,20 @@ from typing import Callable, NamedTuple, Optional
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
+from sihd_ros.analysis import diop_reference
+from sihd_ros.analysis.diop_reference import fit_diop
+from sihd_ros.analysis.gaps import fill_gaps
+from sihd_ros.analysis.quantities import QUANTITIES
+from sihd_ros.analysis.sampling import advancing_clock, row_times_ns, Sampling
 from sihd_ros.analysis.smoother import smooth
 from sihd_ros.analysis.transients import find_steps
+from sihd_ros.analysis.windows import diop_window
 from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
 from sihd_ros.bags.selection import GROUND_TRUTH, read_joint_states
-from sihd_ros.estimation import backward_difference, diop, Estimate
+from sihd_ros.estimation import backward_difference, Estimate
 from sihd_ros.estimation.compiled import jit
-from sihd_ros.estimation.diop import diop_resampled
 from sihd_ros.estimation.noise import angle_noise, AngleNoise, without_repeats
 from sihd_ros.estimator import WinchEstimator
-from sihd_ros.replay.methods import QUANTITIES
-from sihd_ros.replay.pipeline import fill_gaps, ReplayOptions
-from sihd_ros.replay.windows import advancing_clock, diop_window, row_times_ns, Sampling
 from sihd_ros.report_warnings import JOINT_ABSENT
 from sihd_ros.settings import EstimatorConfig
 from sihd_ros.tune.usability import JointInput, motion_checks, steady_checks, Usability
@@ -90,8 +92,8 @@ HOLDOUT_SHARE = 0.25
 #: Target length (s) of a held-out block; blocks come in fours, the third held out.
 HOLDOUT_BLOCK = 5.0
 #: Diop et al. reference: the replay's window span (s) and degree (the paper's at 1 kHz).
-DIOP_SPAN = ReplayOptions.diop_span
-DIOP_DEGREE = ReplayOptions.diop_degree
+DIOP_SPAN = diop_reference.DIOP_SPAN
+DIOP_DEGREE = diop_reference.DIOP_DEGREE
 
 
 @dataclass(frozen=True)
@@ -241,13 +243,11 @@ def _reference_values(kind: str, states: JointStates, truth: Optional[GroundTrut
                        smoothed)
     sampling = Sampling.of(states.stamps_ns, config.sample_period)  # zero stamps: row times
     window = diop_window(diop_span, sampling.median, DIOP_DEGREE)
-    filled = fill_gaps(angles)
-    if not sampling.uniform:
-        rows = np.flatnonzero(advancing_clock(seconds)[1])
-        centred = diop_resampled(seconds[rows], filled[rows], sampling.median, window,
-                                 DIOP_DEGREE, 'center')
-    else:
-        centred = diop(filled, sampling.median, window, DIOP_DEGREE, 'center')
+    advancing = None if sampling.uniform else advancing_clock(seconds)[1]
+    if advancing is not None:
+        rows = np.flatnonzero(advancing)
+    centred = fit_diop(seconds, fill_gaps(angles), sampling.median, window, DIOP_DEGREE,
+                       'center', advancing).rows(rows)
     return _Values(rows, {'velocity': centred.velocity, 'acceleration': centred.acceleration},
                    {}, {key: value[rows] for key, value in smoothed.items()})
 

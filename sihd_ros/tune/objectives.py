@@ -16,13 +16,14 @@ from typing import Mapping, Optional, Sequence, Union
 
 import numpy as np
 
+from sihd_ros.analysis.lag import estimate_lag, lag_caveat
+from sihd_ros.analysis.quantities import QUANTITIES
+from sihd_ros.analysis.rest import REST_SPEED
 from sihd_ros.analysis.transients import Transient, transients
 from sihd_ros.estimation import Cascade, CascadeParams, Estimate
 from sihd_ros.estimation.domains import inside_shares
 from sihd_ros.estimation.kalman import angle_variance as kalman_angle_variance
 from sihd_ros.estimation.kalman import kalman, KalmanParams
-from sihd_ros.replay.methods import QUANTITIES
-from sihd_ros.replay.report import estimate_lag, lag_caveat, REST_SPEED
 from sihd_ros.tune.data import error_sums, noise_of, Recording
 
 Params = Union[CascadeParams, KalmanParams]
@@ -220,7 +221,7 @@ def joint_lags(recording: Recording, estimate: Estimate, max_lag: float = 1.0
     """Per quantity, each joint's lag behind the reference over the scored rows.
 
     A lag is null when the reference does not move, or when the replay's
-    :func:`~sihd_ros.replay.report.lag_caveat` refuses it (too few samples, or
+    :func:`~sihd_ros.analysis.lag.lag_caveat` refuses it (too few samples, or
     the correlation peaking at the ``max_lag`` search limit).
     """
     reference = recording.reference

@@ -11,7 +11,7 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402 - the backend must be chosen first
 import numpy as np  # noqa: E402
 
-from sihd_ros.replay.methods import UNITS  # noqa: E402
+from sihd_ros.analysis.quantities import UNITS  # noqa: E402
 from sihd_ros.tune.report import BagResult, LABELS  # noqa: E402
 from sihd_ros.tune.search import Point  # noqa: E402
 

@@ -9,11 +9,11 @@ from typing import Any, Optional, Sequence
 
 import numpy as np
 
+from sihd_ros.analysis.quantities import cell, json_number, QUANTITIES, UNITS
 from sihd_ros.analysis.transients import BAND, HORIZON
 from sihd_ros.estimation import CascadeParams, Estimate
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
-from sihd_ros.replay.methods import cell, json_number, QUANTITIES, UNITS
 from sihd_ros.report_warnings import markdown_lines, ReportWarning
 from sihd_ros.settings import EstimatorConfig, KALMAN_NAMES, SAME_THETA
 from sihd_ros.tune.data import MIN_REST, Recording

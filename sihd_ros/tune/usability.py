@@ -39,9 +39,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from sihd_ros.analysis.sampling import STALE_WARN_SHARE
 from sihd_ros.bags.reader import BagError
 from sihd_ros.estimation.noise import AngleNoise
-from sihd_ros.replay.report import STALE_WARN_SHARE
 from sihd_ros.report_warnings import (ANGLE_NOISE_FROM_RESOLUTION, FEW_UPDATES, NO_MOTION,
                                       NO_REFERENCE, ReportWarning, STALE_SAMPLES, TOO_SHORT)
 

@@ -112,7 +112,7 @@ def test_report_numbers_match_independent_computations(replayed, paper_bag) -> N
 
 
 def test_lag_estimate_finds_a_known_delay() -> None:
-    from sihd_ros.replay.report import estimate_lag
+    from sihd_ros.analysis.lag import estimate_lag
     t = np.arange(20000) * 1e-3
     reference = np.sin(2 * t) + np.sin(0.7 * t)
     delayed = np.sin(2 * (t - 0.137)) + np.sin(0.7 * (t - 0.137))

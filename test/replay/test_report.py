@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from sihd_ros.analysis.lag import estimate_lag, lag_correlation
 from sihd_ros.bags.reader import JointStates
 from sihd_ros.replay.methods import REQUIRED
 from sihd_ros.replay.pipeline import replay, ReplayOptions
-from sihd_ros.replay.report import build_report, estimate_lag, lag_correlation
+from sihd_ros.replay.report import build_report
 from sihd_ros.settings import load_config
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sihd_ros.replay.windows import diop_window, PAPER_WINDOW, Sampling, sigma_window
+from sihd_ros.analysis.sampling import Sampling
+from sihd_ros.analysis.windows import diop_window, PAPER_WINDOW, sigma_window
 
 START = 1_700_000_000_000_000_000
 
