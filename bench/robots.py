@@ -7,10 +7,7 @@ with the exact ground truth on every message's stamp.
 
 from __future__ import annotations
 
-from contextlib import redirect_stdout
 from dataclasses import replace
-from io import StringIO
-import json
 from pathlib import Path
 import tempfile
 
@@ -19,7 +16,8 @@ import numpy as np
 
 from sihd_ros.estimation import diop
 from sihd_ros.estimation.diop import diop_resampled
-from sihd_ros.replay.cli import main as replay
+from sihd_ros.replay.bag import Outputs, replay_bag
+from sihd_ros.settings import load_config
 from sihd_ros.sim.cli import write_recording
 from sihd_ros.sim.measurement import Measurement
 from sihd_ros.sim.recording import simulate
@@ -36,11 +34,10 @@ def stale_effect(root: Path) -> None:
     bag = root / 'stale'
     write_recording(replace(recording, encoder=held), bag, 0.0025, 400.0, 0.0)
     reports = {}
-    for label, options in (('used', []), ('skipped', ['--skip-stale'])):
-        out = root / label
-        with redirect_stdout(StringIO()):  # the replay's own tables
-            replay([str(bag), '--out', str(out), '--no-plots', *options])
-        reports[label] = json.loads((out / 'report.json').read_text())
+    for label, skip in (('used', False), ('skipped', True)):
+        config, _ = load_config(None, [('skip_stale', skip)])
+        reports[label] = replay_bag(bag, config, outputs=Outputs(root / label, plots=False)
+                                    ).report.as_json()
     share = reports['used']['input']['stale_samples']['winch_1']['share']
     print(f'stale bag: 400 Hz messages, 100 Hz encoder, {share:.1%} of winch_1 samples '
           'repeat; SIHD-2 (paper parameters) over all 8 winches, median [min, max]:')

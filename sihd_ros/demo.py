@@ -9,7 +9,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 import signal
@@ -17,6 +16,17 @@ import subprocess
 import sys
 
 import numpy as np
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.utilities import try_shutdown
+
+from sihd_ros.bags.reader import read_bag
+from sihd_ros.estimator import WinchEstimator
+from sihd_ros.live import EstimateRecorder, spin_until
+from sihd_ros.replay.bag import (default_output, Outputs, print_result, replay_bag,
+                                 replay_config)
+from sihd_ros.replay.report import Report
+from sihd_ros.settings import load_config
 
 ROOT = Path(__file__).resolve().parent.parent
 BAG = ROOT / 'bags' / 'craft_sim'
@@ -25,29 +35,35 @@ TUNED = ROOT / 'config' / 'craft_tuned.yaml'
 LIVE_SECONDS = 20.0
 
 
+def source_tree_missing() -> list[str]:
+    """Return the source-tree files the demo needs and does not find (an install has none)."""
+    needed = (BAG / 'metadata.yaml', PARAMS, TUNED)
+    return [str(path.relative_to(ROOT)) for path in needed if not path.is_file()]
+
+
 def offline() -> None:
     """Replay the bundled bag with eq. 32 and with the tuned set; compare them."""
-    from sihd_ros.replay import cli
-    reports = []
-    for params, out in ((PARAMS, cli.default_output(BAG)),
-                        (TUNED, cli.default_output(BAG).with_name(f'{BAG.name}_sihd_tuned'))):
+    reports: list[Report] = []
+    for params, out in ((PARAMS, default_output(BAG)),
+                        (TUNED, default_output(BAG).with_name(f'{BAG.name}_sihd_tuned'))):
         print(f'== 1. sihd_replay {BAG.relative_to(ROOT)} --params '
               f'{params.relative_to(ROOT)} ==', flush=True)
-        if cli.main([str(BAG), '--params', str(params), '--out', str(out), '--force']):
-            sys.exit(1)
-        reports.append(json.loads((out / 'report.json').read_text()))
+        result = replay_bag(BAG, replay_config(params), outputs=Outputs(out, force=True))
+        print_result(result)
+        reports.append(result.report)
     print('\n== eq. 32 (config/craft.yaml) vs sihd_tune (config/craft_tuned.yaml), RMSE '
           'against the ground truth and σ in the Table 1 window ==')
     print('| joint | v RMSE eq. 32 | v RMSE tuned | v RMSE Kalman | σv eq. 32 | σv tuned | '
           'a RMSE eq. 32 | a RMSE tuned | a RMSE Kalman |')
     print('|---|---|---|---|---|---|---|---|---|')
     paper, tuned = reports
-    for name, entry in paper['joints'].items():
-        other = tuned['joints'][name]
-        v, a = (entry['ground_truth_rmse'][k] for k in ('velocity', 'acceleration'))
-        tv, ta = (other['ground_truth_rmse'][k] for k in ('velocity', 'acceleration'))
-        cells = (v['sihd2'], tv['sihd2'], tv['kalman'], entry['sigma']['velocity']['sihd2'],
-                 other['sigma']['velocity']['sihd2'], a['sihd2'], ta['sihd2'], ta['kalman'])
+    for name, entry in paper.joints.items():
+        other = tuned.joints[name]
+        assert entry.ground_truth_rmse is not None and other.ground_truth_rmse is not None
+        v, a = (entry.ground_truth_rmse[k] for k in ('velocity', 'acceleration'))
+        tv, ta = (other.ground_truth_rmse[k] for k in ('velocity', 'acceleration'))
+        cells = (v['sihd2'], tv['sihd2'], tv['kalman'], entry.sigma['velocity']['sihd2'],
+                 other.sigma['velocity']['sihd2'], a['sihd2'], ta['sihd2'], ta['kalman'])
         print(f'| {name} | ' + ' | '.join(f'{c:.3g}' for c in cells) + ' |')
     print('(RMSE over the whole bag, the abrupt stop at 60 s included; the sihd_tune report '
           'gives it apart)')
@@ -55,14 +71,6 @@ def offline() -> None:
 
 def live() -> None:
     """Bag → sihd_play → sihd_node → recorder, then compare with the offline estimate."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-
-    from sihd_ros.bags.reader import read_bag
-    from sihd_ros.estimator import WinchEstimator
-    from sihd_ros.live import EstimateRecorder, spin_until
-    from sihd_ros.settings import load_config
-
     print(f'\n== 2. live: sihd_play → sihd_node → recorder, first {LIVE_SECONDS:g} s of '
           'the bag at 1 kHz (loopback) ==', flush=True)
     bin_dir = Path(sys.executable).parent
@@ -87,8 +95,8 @@ def live() -> None:
             if process is not None and process.poll() is None:
                 process.send_signal(signal.SIGINT)
                 process.wait(timeout=10)
-        recorder.destroy_node()
-        rclpy.try_shutdown()
+        recorder.destroy_node()  # type: ignore[no-untyped-call]  # rclpy: unannotated
+        try_shutdown()
 
     config, _ = load_config(PARAMS)
     states, _ = read_bag(BAG, '/joint_states', config.joint_names)
@@ -112,13 +120,18 @@ def live() -> None:
     print('live node == offline replay')
 
 
-def _quiet(recorder, count: int) -> bool:
+def _quiet(recorder: EstimateRecorder, count: int) -> bool:
     """Whether no message arrived since the last check (updates the count)."""
     return len(recorder.messages) == count
 
 
 def main() -> None:
-    """Run both parts of the demo."""
+    """Run both parts of the demo (from a source tree: it replays the bundled bag)."""
+    missing = source_tree_missing()
+    if missing:
+        sys.exit(f'demo: needs the sihd_ros source tree (bags/ and config/), which an installed '
+                 f'package (colcon, pip) does not ship: {", ".join(missing)} not found under '
+                 f'{ROOT}; run `make demo` in a checkout')
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     offline()
     live()

@@ -10,12 +10,19 @@ from tqdm import tqdm
 
 
 @contextmanager
-def progress_bar(description: str, total: Optional[int] = None,
-                 unit: str = 'it') -> Iterator[Callable[[int], None]]:
-    """Yield an ``advance(n)`` callback drawing a bar on stderr when it is a TTY."""
+def progress_bar(description: str, total: Optional[int] = None, unit: str = 'it',
+                 enabled: bool = True) -> Iterator[Callable[[int], None]]:
+    """Yield an ``advance(n)`` callback drawing a bar on stderr when it is a TTY.
+
+    ``enabled=False`` draws none (a worker among others, whose bars would mix).
+    """
     bar = tqdm(total=total, desc=description, unit=unit, unit_scale=True, leave=False,
-               disable=not sys.stderr.isatty(), file=sys.stderr)
+               disable=not (enabled and sys.stderr.isatty()), file=sys.stderr)
+
+    def advance(n: int) -> None:
+        bar.update(n)
+
     try:
-        yield bar.update
+        yield advance
     finally:
         bar.close()

@@ -90,7 +90,8 @@ def lag_correlation(estimate: np.ndarray, reference: np.ndarray,
             if name not in spectra:
                 spectra[name] = np.fft.rfft(series[name], size)
         c = np.fft.irfft(spectra[x] * np.conj(spectra[y]), size)
-        return np.r_[c[-limit:], c[:limit + 1]]
+        at: np.ndarray = np.r_[c[-limit:], c[:limit + 1]]
+        return at
 
     correlation = at_lags('a', 'b')
     if both.all():  # no gap: the sums over each overlap are differences of running sums

@@ -85,7 +85,8 @@ def row_times_ns(stamps_ns: np.ndarray, nominal: float) -> np.ndarray:
     times = np.interp(everywhere, rows, offsets)
     times[:rows[0]] = (everywhere[:rows[0]] - rows[0]) * step
     times[rows[-1] + 1:] = offsets[-1] + (everywhere[rows[-1] + 1:] - rows[-1]) * step
-    return base + np.rint(times).astype(np.int64)
+    filled: np.ndarray = base + np.rint(times).astype(np.int64)
+    return filled
 
 
 def stamp_span(stamps_ns: np.ndarray) -> tuple[float, int]:

@@ -42,7 +42,9 @@ LOG_RHO_RANGE = (-24.0, 4.0)
 
 
 @jit
-def _predict(x0, x1, x2, p00, p01, p02, p11, p12, p22, s, rho):
+def _predict(x0: float, x1: float, x2: float, p00: float, p01: float, p02: float, p11: float,
+             p12: float, p22: float, s: float, rho: float
+             ) -> tuple[float, float, float, float, float, float, float, float, float]:
     """One step of the scaled model: x ← F x, P ← F P Fᵀ + ρ Q(s) (upper triangle of P)."""
     half = 0.5 * s * s
     s3 = s * s * s
@@ -61,7 +63,8 @@ def _predict(x0, x1, x2, p00, p01, p02, p11, p12, p22, s, rho):
 
 
 @jit
-def forward(y, s, start, rho, xf, pf):
+def forward(y: np.ndarray, s: np.ndarray, start: np.ndarray, rho: float, xf: np.ndarray,
+            pf: np.ndarray) -> tuple[float, float, int]:
     """Filter one joint in scaled units (r = 1); returns (Σ log S, Σ ν²/S, count).
 
     A non-finite ``y`` is skipped (``s`` of the next sample spans it); a segment
@@ -109,7 +112,8 @@ def forward(y, s, start, rho, xf, pf):
 
 
 @jit
-def _fill_symmetric(matrix, p0, p1, p2, p3, p4, p5):
+def _fill_symmetric(matrix: np.ndarray, p0: float, p1: float, p2: float, p3: float, p4: float,
+                    p5: float) -> None:
     """Write the symmetric 3×3 matrix of an upper triangle (p00 p01 p02 p11 p12 p22)."""
     matrix[0, 0], matrix[0, 1], matrix[0, 2] = p0, p1, p2
     matrix[1, 0], matrix[1, 1], matrix[1, 2] = p1, p3, p4
@@ -117,7 +121,8 @@ def _fill_symmetric(matrix, p0, p1, p2, p3, p4, p5):
 
 
 @jit
-def backward(y, s, start, rho, xf, pf, xs, variance):
+def backward(y: np.ndarray, s: np.ndarray, start: np.ndarray, rho: float, xf: np.ndarray,
+             pf: np.ndarray, xs: np.ndarray, variance: np.ndarray) -> np.ndarray:
     """Rauch–Tung–Striebel pass over one joint's filtered states, in scaled units.
 
     Writes the smoothed state ``xs`` (T, 3) and the diagonal of its covariance
@@ -182,7 +187,7 @@ def backward(y, s, start, rho, xf, pf, xs, variance):
 
 
 @jit
-def _segment_start(y, start, k):
+def _segment_start(y: np.ndarray, start: np.ndarray, k: int) -> bool:
     """Whether finite row ``k`` starts a segment (as :func:`forward` decides)."""
     for i in range(k, -1, -1):
         if i < k and math.isfinite(y[i]):

@@ -8,23 +8,42 @@ joint, the input duration and rate, warnings, σ (Table 1) and RMSE figures.
 
 from __future__ import annotations
 
-import argparse
 from concurrent.futures import ProcessPoolExecutor
-from contextlib import redirect_stderr, redirect_stdout
-import io
+import dataclasses
+from dataclasses import dataclass
 import json
 from pathlib import Path
 import sys
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any, Iterator, Optional, Sequence
 
 from sihd_ros.analysis.quantities import cell, QUANTITIES
-from sihd_ros.bags.reader import BagError
-from sihd_ros.bags.writer import atomic_output, OutputExistsError
-from sihd_ros.replay.cli import default_output
+from sihd_ros.bags.writer import atomic_output
+from sihd_ros.progress import progress_bar
+from sihd_ros.replay.bag import (default_output, EXPECTED_ERRORS, Outputs, replay_bag,
+                                 Source)
 from sihd_ros.replay.methods import LABELS, METHODS
+from sihd_ros.replay.pipeline import ReplayOptions
+from sihd_ros.replay.report import Report
+from sihd_ros.settings import EstimatorConfig
 
-#: Errors of bad input or options: reported without a traceback.
-EXPECTED_ERRORS = (BagError, ValueError, OutputExistsError, OSError)
+__all__ = ['bag_summary', 'BagJob', 'find_bags', 'is_bag', 'markdown', 'output_names',
+           'replay_many', 'replay_one']
+
+
+@dataclass(frozen=True)
+class BagJob:
+    """How every bag is replayed (:func:`~sihd_ros.replay.bag.replay_bag`'s arguments).
+
+    ``outputs.directory`` is the folder of one bag; :func:`replay_many` gives
+    each bag its own under its root.
+    """
+
+    config: EstimatorConfig
+    options: ReplayOptions
+    outputs: Outputs
+    source: Source
+
+
 BAG_SUFFIXES = ('.mcap', '.bag')
 
 
@@ -72,39 +91,43 @@ def output_names(bags: Sequence[Path]) -> list[str]:
     return names
 
 
-def replay_one(run: Callable[[argparse.Namespace], Path], args: argparse.Namespace,
-               bag: Path, out: Path) -> dict[str, Any]:
-    """Replay one bag into ``out``; returns its summary entry (never raises)."""
-    bag_args = argparse.Namespace(**{**vars(args), 'bag': bag, 'out': out})
-    printed = io.StringIO()
+def replay_one(job: BagJob, bag: Path, out: Path) -> dict[str, Any]:
+    """Replay one bag into ``out``; returns its summary entry (never raises).
+
+    The entry's ``messages`` are what ``sihd_replay BAG`` prints on stderr:
+    the notes on the joints chosen and the report's warnings.
+    """
+    messages: list[str] = []
     entry: dict[str, Any] = {'bag': str(bag), 'output': str(out)}
+    outputs = dataclasses.replace(job.outputs, directory=out, progress=False)
     try:
-        with redirect_stdout(io.StringIO()), redirect_stderr(printed):
-            run(bag_args)
-        report = json.loads((out / 'report.json').read_text())
-        entry.update(status='ok', **bag_summary(report))
+        result = replay_bag(bag, job.config, job.options, outputs, job.source,
+                            lambda note: messages.append(f'sihd_replay: {note}'))
+        messages += [f'sihd_replay: warning: {w}' for w in result.report.warnings]
+        entry.update(status='ok', **bag_summary(result.report))
     except EXPECTED_ERRORS as error:
         entry.update(status='failed', error=str(error))
     except Exception as error:  # noqa: B902 - a bug on one bag must not stop the others
         entry.update(status='failed', error=f'{type(error).__name__}: {error}')
-    entry['messages'] = printed.getvalue().splitlines()
+    entry['messages'] = messages
     return entry
 
 
-def bag_summary(report: dict[str, Any]) -> dict[str, Any]:
-    """Per-bag figures of the summary, taken from a ``report.json`` (its warnings too)."""
-    info = report['input']
-    joints = {}
-    for name, entry in report['joints'].items():
+def bag_summary(report: Report) -> dict[str, Any]:
+    """Per-bag figures of the summary, taken from its report (its warnings too)."""
+    info = report.input
+    joints: dict[str, Any] = {}
+    for name, entry in report.joints.items():
         joints[name] = {
-            'sigma': entry['sigma'],
-            'sihd2_vs_diop_rmse': {key: value['rmse']
-                                   for key, value in entry['sihd2_vs_diop'].items()},
+            'sigma': entry.sigma,
+            'sihd2_vs_diop_rmse': {key: value.rmse
+                                   for key, value in entry.sihd2_vs_diop.items()},
         }
-        if 'ground_truth_rmse' in entry:
-            joints[name]['ground_truth_rmse'] = entry['ground_truth_rmse']
-    return {'duration_s': info['duration_s'], 'rate_hz': info['rate_hz'],
-            'samples': info['samples'], 'warnings': report['warnings'], 'joints': joints}
+        if entry.ground_truth_rmse is not None:
+            joints[name]['ground_truth_rmse'] = entry.ground_truth_rmse
+    return {'duration_s': info.duration_s, 'rate_hz': info.rate_hz,
+            'samples': info.samples, 'warnings': [w.as_dict() for w in report.warnings],
+            'joints': joints}
 
 
 def markdown(entries: Sequence[dict[str, Any]]) -> str:
@@ -144,31 +167,39 @@ def _write_text(path: Path, text: str) -> None:
         staging.write_text(text)
 
 
-def main(args: argparse.Namespace, run: Callable[[argparse.Namespace], Path]) -> int:
-    """Replay every bag of ``args.bags`` into ``args.out``; 1 if any failed."""
-    from sihd_ros.progress import progress_bar
-    bags = find_bags(args.bags)
+def replay_many(paths: Sequence[Path], root: Optional[Path], job: BagJob, jobs: int = 1) -> int:
+    """Replay every bag of ``paths`` into its own folder under ``root``; 1 if any failed.
+
+    Prints each bag's outcome and writes ``summary.json`` and ``summary.md`` in
+    ``root`` (default, for one folder of bags: ``<folder>_sihd/`` beside it).
+
+    Args:
+        paths: Bags, or folders of them (:func:`find_bags`).
+        root: The folder of the output folders; needed for several paths.
+        job: How every bag is replayed.
+        jobs: Bags replayed at once, in worker processes.
+    """
+    bags = find_bags(paths)
     if not bags:
-        print(f'sihd_replay: error: no bags in {", ".join(map(str, args.bags))}',
+        print(f'sihd_replay: error: no bags in {", ".join(map(str, paths))}',
               file=sys.stderr)
         return 1
-    root = args.out
     if root is None:
-        if len(args.bags) > 1:
+        if len(paths) > 1:
             print('sihd_replay: error: give --out for several bags', file=sys.stderr)
             return 1
-        root = default_output(Path(args.bags[0]))  # a folder of bags: <folder>_sihd/
+        root = default_output(Path(paths[0]))  # a folder of bags: <folder>_sihd/
     outs = [root / name for name in output_names(bags)]
     root.mkdir(parents=True, exist_ok=True)
     entries: list[dict[str, Any]] = []
     with progress_bar('bags', total=len(bags), unit='bag') as advance:
-        if args.jobs == 1:
+        if jobs == 1:
             for bag, out in zip(bags, outs):
-                entries.append(replay_one(run, args, bag, out))
+                entries.append(replay_one(job, bag, out))
                 advance(1)
         else:
-            with ProcessPoolExecutor(min(args.jobs, len(bags))) as pool:
-                futures = [pool.submit(replay_one, run, args, bag, out)
+            with ProcessPoolExecutor(min(jobs, len(bags))) as pool:
+                futures = [pool.submit(replay_one, job, bag, out)
                            for bag, out in zip(bags, outs)]
                 for bag, out, future in zip(bags, outs, futures):
                     try:

@@ -1,29 +1,27 @@
 """``sihd_replay``: the node's estimator over bags, with the paper's offline comparison.
 
-Only light modules are imported before the arguments are parsed (the
-estimation and bag modules load numba, numpy and rosbags): ``--help`` is instant.
+A thin layer over :func:`sihd_ros.replay.bag.replay_bag` (one bag) and
+:func:`sihd_ros.replay.batch.replay_many` (several). Only light modules are
+imported before the arguments are parsed (the estimation and bag modules load
+numba, numpy and rosbags): ``--help`` is instant.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 import sys
-from typing import Optional, Sequence
+from typing import Any, Optional, Sequence, TYPE_CHECKING
 
-from sihd_ros.bags.selection import add_joint_options, GROUND_TRUTH
-from sihd_ros.replay.methods import LABELS, METHODS, REQUIRED
+from sihd_ros.bags.selection import add_joint_options
+from sihd_ros.replay.methods import METHODS, REQUIRED
+
+if TYPE_CHECKING:
+    from sihd_ros.replay.batch import BagJob
 
 #: ``sihd_ros.estimation.diop.EVALUATION_POINTS``, spelled out so that parsing
 #: imports nothing heavy (a test checks they agree).
 DIOP_AT = ('center', 'end')
-
-
-def default_output(bag: Path) -> Path:
-    """``<bag name>_sihd/`` beside the bag."""
-    bag = bag.resolve()
-    return bag.parent / f'{bag.stem if bag.is_file() else bag.name}_sihd'
 
 
 def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
@@ -50,12 +48,15 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         help='σ window, seconds from the first stamp (Table 1; default: '
                         "the paper's 29 31 when the recording covers it, else its quietest "
                         '2 s)')
-    parser.add_argument('--diop-span', type=float, default=2.0, metavar='SECONDS',
-                        help="Diop window as a time span (the paper's 2000 samples at 1 kHz)")
+    # Diop's defaults are sihd_ros.analysis.diop_reference's: only given values are passed on.
+    parser.add_argument('--diop-span', type=float, default=None, metavar='SECONDS',
+                        help="Diop window as a time span (default 2: the paper's 2000 samples "
+                        'at 1 kHz)')
     parser.add_argument('--diop-window', type=int, default=None,
                         help='W in samples (overrides --diop-span)')
-    parser.add_argument('--diop-degree', type=int, default=4, help='N')
-    parser.add_argument('--diop-at', choices=DIOP_AT, default='center')
+    parser.add_argument('--diop-degree', type=int, default=None, help='N (default 4)')
+    parser.add_argument('--diop-at', choices=DIOP_AT, default=None,
+                        help='evaluation point (default center)')
     parser.add_argument('--methods', default=','.join(METHODS),
                         help='comma-separated methods of the report, of '
                         f'{", ".join(METHODS)} (default: all; {", ".join(REQUIRED)} and the '
@@ -67,79 +68,36 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def run(args: argparse.Namespace) -> Path:
-    """Replay ``args.bag`` and write every output; returns the output directory."""
-    from concurrent.futures import ThreadPoolExecutor
+def job_of(args: argparse.Namespace) -> BagJob:
+    """Return the settings every bag is replayed with; notes on the parameters on stderr.
 
-    from sihd_ros.bags.selection import read_joint_states, setting_overrides
-    from sihd_ros.bags.writer import atomic_output, bag_writer
-    from sihd_ros.estimator import WinchEstimator
-    from sihd_ros.progress import progress_bar
-    from sihd_ros.replay.pipeline import replay, ReplayOptions
-    from sihd_ros.replay.report import build_report, markdown, table_1
-    from sihd_ros.report_warnings import print_warnings, ReportWarning
-    from sihd_ros.settings import load_config
+    Raises:
+        ValueError: A bad option or parameter file.
+    """
+    from sihd_ros.bags.selection import setting_overrides
+    from sihd_ros.replay.bag import Outputs, replay_config, Source
+    from sihd_ros.replay.batch import BagJob
+    from sihd_ros.replay.pipeline import ReplayOptions
 
-    notes: list[str] = []
-    config, unknown = load_config(args.params, setting_overrides(args), notes)
-    for note in notes:
-        print(f'sihd_replay: warning: {note}', file=sys.stderr)
-    for name in unknown:
-        print(f'sihd_replay: warning: {args.params}: {name} is not a sihd_node parameter '
-              '(ignored)', file=sys.stderr)
-    if args.window is not None and not args.window[0] < args.window[1]:
-        raise ValueError(f'--window {args.window[0]:g} {args.window[1]:g}: start must be '
-                         'before end')
-    if not args.diop_span > 0:
-        raise ValueError(f'--diop-span {args.diop_span:g} must be > 0')
-    if args.diop_window is not None and args.diop_window < 1:
-        raise ValueError(f'--diop-window {args.diop_window} must be >= 1')
-    widest = args.diop_degree if args.diop_window is None else args.diop_window
-    if not 1 <= args.diop_degree <= widest:
-        raise ValueError(f'--diop-degree {args.diop_degree} must be in [1, --diop-window]')
+    config = replay_config(args.params, setting_overrides(args))
+    given: dict[str, Any] = {key: value for key, value in (
+        ('window', args.window and tuple(args.window)), ('diop_window', args.diop_window),
+        ('diop_degree', args.diop_degree), ('diop_at', args.diop_at),
+        ('diop_span', args.diop_span)) if value is not None}
     methods = tuple(m.strip() for m in args.methods.split(',') if m.strip())
-    unknown_methods = sorted(set(methods) - set(METHODS))
-    if unknown_methods:
-        raise ValueError(f'--methods {args.methods}: unknown method(s) {unknown_methods}; '
-                         f'choose from {", ".join(METHODS)}')
-    options = ReplayOptions(args.window and tuple(args.window), args.diop_window,
-                            args.diop_degree, args.diop_at, args.diop_span, methods)
-    out = args.out or default_output(args.bag)
-    with atomic_output(out, args.force) as staging, ThreadPoolExecutor(1) as beside:
-        staging.mkdir()
-        # numba loads the kernels from its cache (most of it setting itself up, in
-        # good part without the GIL) while this thread reads the bag.
-        kernels = beside.submit(WinchEstimator.warm_up, config.estimator)
-        with progress_bar('reading', unit='msg') as advance:
-            selection = read_joint_states(args.bag, args.topic, config, args.joints,
-                                          GROUND_TRUTH, advance)
-        kernels.result()
-        for note in selection.notes:
-            print(f'sihd_replay: {note}', file=sys.stderr)
-        config, states, truth = selection.config, selection.states, selection.truth
-        csv = (staging / 'estimates.csv').open('w') if args.csv else None
-        try:
-            with bag_writer(staging / 'estimates') as writer, progress_bar(
-                    'estimating', total=states.stamps_ns.size, unit='sample') as advance:
-                data = replay(states, truth, config, options, writer, csv, advance)
-        finally:
-            if csv is not None:
-                csv.close()
-        report = build_report(states, data, config, options, str(args.bag), truth is not None,
-                              selection.warnings)
-        (staging / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
-        (staging / 'report.md').write_text(markdown(report))
-        figures = []
-        if not args.no_plots:
-            from sihd_ros.replay.plots import all_figures
-            figures = all_figures(data, staging / 'figures', truth is not None)
-    print('\n'.join(table_1(report)))
-    print_warnings('sihd_replay', (ReportWarning(**w) for w in report['warnings']))
-    print(f'\nwrote {out}/: estimates/ (rosbag2, {data.messages_written} messages; the '
-          f"node's topics: {LABELS[data.node_method]}), report.json, report.md"
-          + (', estimates.csv' if args.csv else '')
-          + (f', figures/ ({len(figures)} PNG)' if figures else ''))
-    return out
+    return BagJob(config, ReplayOptions(**given, methods=methods),
+                  Outputs(args.out, args.force, args.csv, not args.no_plots),
+                  Source(args.topic, args.joints))
+
+
+def run(bag: Path, job: BagJob) -> Path:
+    """Replay one bag as ``job`` says, printing Table 1, the warnings and what it wrote."""
+    from sihd_ros.replay.bag import print_result, replay_bag
+
+    result = replay_bag(bag, job.config, job.options, job.outputs, job.source,
+                        lambda note: print(f'sihd_replay: {note}', file=sys.stderr))
+    print_result(result)
+    return result.directory
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -149,15 +107,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(f'sihd_replay: error: --jobs {args.jobs} must be >= 1', file=sys.stderr)
         return 1
     from sihd_ros.replay import batch
-    if len(args.bags) == 1 and batch.is_bag(args.bags[0]):
-        args.bag = args.bags[0]
-        try:
-            run(args)
-        except batch.EXPECTED_ERRORS as error:
-            print(f'sihd_replay: error: {error}', file=sys.stderr)
-            return 1
-        return 0
-    return batch.main(args, run)
+    from sihd_ros.replay.bag import EXPECTED_ERRORS
+    try:
+        job = job_of(args)
+        if len(args.bags) == 1 and batch.is_bag(args.bags[0]):
+            run(args.bags[0], job)
+            return 0
+    except EXPECTED_ERRORS as error:
+        print(f'sihd_replay: error: {error}', file=sys.stderr)
+        return 1
+    return batch.replay_many(args.bags, args.out, job, args.jobs)
 
 
 if __name__ == '__main__':

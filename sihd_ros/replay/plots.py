@@ -3,13 +3,21 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402 - the backend must be chosen first
+from matplotlib.axes import Axes  # noqa: E402 - the backend must be chosen first
+from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
-from sihd_ros.replay.pipeline import NODE_ESTIMATES, ReplayData  # noqa: E402
+from sihd_ros.replay.gathered import Series  # noqa: E402
+from sihd_ros.replay.pipeline import Replayed  # noqa: E402
+from sihd_ros.replay.sinks import NODE_ESTIMATES  # noqa: E402
+
+__all__ = ['all_figures']
 
 COLOURS = {'sihd2': 'tab:blue', 'diop': 'tab:orange', 'backward_difference': 'tab:gray',
            'kalman': 'tab:green'}
@@ -17,34 +25,35 @@ LABELS = {'sihd2': 'SIHD-2', 'diop': 'Diop et al.', 'backward_difference': 'back
           'kalman': 'Kalman'}
 
 
-def _save(figure, path: Path) -> Path:
+def _save(figure: Figure, path: Path) -> Path:
     figure.tight_layout()
     figure.savefig(path, dpi=90)
     plt.close(figure)
     return path
 
 
-def _compare(axis, t, data: ReplayData, series: str, j: int, methods=('diop', 'sihd2'),
-             linewidth: float = 0.8) -> None:
-    """Plot one quantity of several methods for joint ``j`` (``series`` has a {})."""
+def _compare(axis: Axes, t: np.ndarray, series: dict[str, Series], key: str, j: int,
+             methods: Sequence[str] = ('diop', 'sihd2'), linewidth: float = 0.8) -> None:
+    """Plot quantity ``key`` of several methods' ``series`` for joint ``j``."""
     for method in methods:
-        axis.plot(t, data.series(series.format(method))[:, j], color=COLOURS[method],
+        axis.plot(t, series[method].of(key)[:, j], color=COLOURS[method],
                   linewidth=linewidth, label=LABELS[method])
     axis.grid(alpha=0.3)
     axis.legend(loc='upper right', fontsize=8)
 
 
-def _mark_window(axis, data: ReplayData) -> None:
-    for edge in data.window:
+def _mark_window(axis: Axes, data: Replayed) -> None:
+    for edge in data.plan.sigma_window:
         axis.axvline(edge, color='k', linestyle='--', linewidth=0.8)
 
 
-def all_joints(data: ReplayData, out: Path) -> list[Path]:
+def all_joints(data: Replayed, out: Path) -> list[Path]:
     """Fig. 4/5: the node's angle, velocity and acceleration of every joint, four per figure."""
-    t = data.series('seconds')
+    t = data.trace.seconds
     paths = []
-    names = data.joint_names
-    method = data.node_method
+    names = data.plan.joint_names
+    method = data.plan.node_method
+    series = data.trace.methods[method]
     label = LABELS[method]
     for figure_index, first in enumerate(range(0, len(names), 4)):
         group = list(range(first, min(first + 4, len(names))))
@@ -55,7 +64,9 @@ def all_joints(data: ReplayData, out: Path) -> list[Path]:
                           ('acceleration', 'rad/s²'))
             for col, (key, unit) in enumerate(quantities):
                 axis = axes[row, col]
-                axis.plot(t, data.series(f'{method}.{key}')[:, j], color=COLOURS[method],
+                values = series.position if key == 'position' else series.of(key)
+                assert values is not None  # the node's estimator's position is kept
+                axis.plot(t, values[:, j], color=COLOURS[method],
                           linewidth=0.8)
                 axis.set_ylabel(f'{names[j]}\n{unit}' if col == 0 else unit)
                 axis.grid(alpha=0.3)
@@ -70,55 +81,59 @@ def all_joints(data: ReplayData, out: Path) -> list[Path]:
     return paths
 
 
-def one_joint(data: ReplayData, out: Path, j: int = 0) -> Path:
+def one_joint(data: Replayed, out: Path, j: int = 0) -> Path:
     """Fig. 6: one joint, SIHD-2 against Diop et al., the σ window marked."""
-    t = data.series('seconds')
+    t = data.trace.seconds
+    names, window = data.plan.joint_names, data.plan.sigma_window
+    sihd2 = data.trace.methods['sihd2'].position
+    assert sihd2 is not None  # SIHD-2's position is kept
     figure, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
-    axes[0].plot(t, data.series('angle')[:, j], color='k', linewidth=0.8, label='q (measured)')
-    axes[0].plot(t, data.series('sihd2.position')[:, j], color=COLOURS['sihd2'],
+    axes[0].plot(t, data.trace.angle[:, j], color='k', linewidth=0.8, label='q (measured)')
+    axes[0].plot(t, sihd2[:, j], color=COLOURS['sihd2'],
                  linewidth=0.8, label='SIHD-2 z1')
     axes[0].grid(alpha=0.3)
     axes[0].legend(loc='upper right', fontsize=8)
     for axis, key, unit in ((axes[1], 'velocity', 'rad/s'),
                             (axes[2], 'acceleration', 'rad/s²')):
-        _compare(axis, t, data, '{}.' + key, j)
+        _compare(axis, t, data.trace.methods, key, j)
         axis.set_ylabel(f'{key} ({unit})')
     axes[0].set_ylabel('angle (rad)')
     axes[-1].set_xlabel('time (s)')
     for axis in axes:
         _mark_window(axis, data)
-    axes[0].set_title(f'{data.joint_names[j]}: SIHD-2 and Diop et al. '
-                      f'(σ window {data.window[0]:g}–{data.window[1]:g} s dashed)')
-    return _save(figure, out / f'fig6_{data.joint_names[j]}.png')
+    axes[0].set_title(f'{names[j]}: SIHD-2 and Diop et al. '
+                      f'(σ window {window[0]:g}–{window[1]:g} s dashed)')
+    return _save(figure, out / f'fig6_{names[j]}.png')
 
 
-def backward_vs_sihd(data: ReplayData, out: Path, j: int = 0) -> Path:
+def backward_vs_sihd(data: Replayed, out: Path, j: int = 0) -> Path:
     """Fig. 7: backward difference against SIHD-2 velocity."""
-    t = data.series('seconds')
+    name = data.plan.joint_names[j]
     figure, axis = plt.subplots(figsize=(10, 4))
-    _compare(axis, t, data, '{}.velocity', j, ('backward_difference', 'sihd2'), 0.6)
+    _compare(axis, data.trace.seconds, data.trace.methods, 'velocity', j,
+             ('backward_difference', 'sihd2'), 0.6)
     axis.set_xlabel('time (s)')
     axis.set_ylabel('velocity (rad/s)')
-    axis.set_title(f'{data.joint_names[j]}: backward difference vs SIHD-2')
-    return _save(figure, out / f'fig7_{data.joint_names[j]}_backward_difference.png')
+    axis.set_title(f'{name}: backward difference vs SIHD-2')
+    return _save(figure, out / f'fig7_{name}_backward_difference.png')
 
 
-def truth_errors(data: ReplayData, out: Path, j: int = 0) -> Path:
+def truth_errors(data: Replayed, out: Path, j: int = 0) -> Path:
     """Estimation error of each method against the simulator's ground truth."""
-    t = data.series('truth.seconds')
+    name = data.plan.joint_names[j]
     figure, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     for axis, key, unit in ((axes[0], 'velocity', 'rad/s'),
                             (axes[1], 'acceleration', 'rad/s²')):
-        _compare(axis, t, data, 'error.{}.' + key, j,
-                 tuple(dict.fromkeys(('diop', 'sihd2', data.node_method))), 0.7)
+        _compare(axis, data.trace.truth_seconds, data.trace.truth_errors, key, j,
+                 tuple(dict.fromkeys(('diop', 'sihd2', data.plan.node_method))), 0.7)
         axis.set_ylabel(f'{key} error ({unit})')
     axes[-1].set_xlabel('time (s)')
-    axes[0].set_title(f'{data.joint_names[j]}: estimate − ground truth '
+    axes[0].set_title(f'{name}: estimate − ground truth '
                       '(backward difference left out: its noise hides the others)')
-    return _save(figure, out / f'errors_{data.joint_names[j]}.png')
+    return _save(figure, out / f'errors_{name}.png')
 
 
-def all_figures(data: ReplayData, out: Path, has_truth: bool) -> list[Path]:
+def all_figures(data: Replayed, out: Path, has_truth: bool) -> list[Path]:
     """Write every figure into ``out``; returns their paths."""
     out.mkdir(parents=True, exist_ok=True)
     paths = all_joints(data, out)

@@ -1,13 +1,19 @@
-"""``report.json`` and ``report.md``: the paper's Table 1 and the comparisons."""
+"""``report.json`` and ``report.md``: the paper's Table 1 and the comparisons.
+
+:func:`build_report` turns what a replay gathered into a typed :class:`Report`;
+:meth:`Report.as_json` is the ``report.json`` document, :func:`markdown` the
+``report.md``.
+"""
 
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any, Sequence
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from sihd_ros.analysis.errors import finite_std
 from sihd_ros.analysis.lag import estimate_lag, lag_caveat
 from sihd_ros.analysis.quantities import cell, json_number, QUANTITIES, UNITS
 from sihd_ros.analysis.rest import at_rest
@@ -16,55 +22,214 @@ from sihd_ros.bags.reader import JointStates
 from sihd_ros.estimation import timing
 from sihd_ros.estimation.domains import inside_shares, MIN_INSIDE_SHARE
 from sihd_ros.replay.methods import LABELS
-from sihd_ros.replay.pipeline import NODE_ESTIMATES, NODE_STATES, ReplayData, ReplayOptions
+from sihd_ros.replay.pipeline import Replayed, ReplayOptions
+from sihd_ros.replay.sinks import NODE_ESTIMATES, NODE_STATES
 from sihd_ros.report_warnings import (DEGENERATE_PROJECTOR, DIOP_NOT_COVERED, LAG_UNDEFINED,
                                       markdown_lines, ReportWarning, SIGMA_WINDOW_MOVED,
                                       STALE_SAMPLES, UNEVEN_SAMPLING)
 from sihd_ros.settings import EstimatorConfig
 
+__all__ = ['Agreement', 'build_report', 'InputSummary', 'JointReport', 'markdown',
+           'node_topics_line', 'Report', 'StaleCount', 'table_1']
 
-def input_summary(states: JointStates, data: ReplayData) -> dict[str, Any]:
+#: Figures per quantity and method (None: no figure).
+ByMethod = dict[str, dict[str, Optional[float]]]
+
+
+@dataclass(frozen=True)
+class Agreement:
+    """SIHD-2 against Diop et al. for one joint and quantity (None: no figure)."""
+
+    rmse: Optional[float]
+    max_abs_difference: Optional[float]
+    lag_s: Optional[float]
+
+
+@dataclass(frozen=True)
+class JointReport:
+    """One joint's figures.
+
+    Attributes:
+        sigma: Table 1's σ per quantity and method.
+        sihd2_vs_diop: Per quantity.
+        inside_first_domain: Share of SIHD-2's steps inside each stage's first
+            projector domain (``stage_1``, ``stage_2``).
+        ground_truth_rmse: Per quantity and method; None without ground truth.
+    """
+
+    sigma: ByMethod
+    sihd2_vs_diop: dict[str, Agreement]
+    inside_first_domain: dict[str, Optional[float]]
+    ground_truth_rmse: Optional[ByMethod] = None
+
+
+@dataclass(frozen=True)
+class StaleCount:
+    """Samples of a joint that repeat its previous position, and their share."""
+
+    count: int
+    share: Optional[float]
+
+
+@dataclass(frozen=True)
+class InputSummary:
+    """Sample count, duration, rate, jitter, gaps and rejections of the input (README)."""
+
+    messages: int
+    samples: int
+    joint_samples: int
+    duration_s: Optional[float]
+    rate_hz: Optional[float]
+    step_median_s: Optional[float]
+    step_mean_s: Optional[float]
+    step_range_s: Optional[tuple[float, float]]
+    uniform_sampling: bool
+    stamp_jitter_s: Optional[float]
+    gaps: int
+    longest_gap_s: Optional[float]
+    resets: int
+    samples_by_status: dict[str, int]
+    rejected: dict[str, int]
+    unknown_joint_names: int
+    stale_samples: dict[str, StaleCount]
+    skip_stale: bool
+
+
+@dataclass(frozen=True)
+class Report:
+    """A replay's report: ``report.json`` field for field (:meth:`as_json`)."""
+
+    bag: str
+    methods: tuple[str, ...]
+    node_estimator: str
+    warnings: tuple[ReportWarning, ...]
+    window_s: tuple[float, float]
+    window_chosen_by: str
+    window_samples: int
+    lag_resolution_s: float
+    duration_covered_s: Optional[float]
+    parameters: dict[str, Any]
+    input: InputSummary  # noqa: A003 - report.json's key
+    joints: dict[str, JointReport]
+
+    def as_json(self) -> dict[str, Any]:
+        """Return the ``report.json`` document (``ground_truth_rmse`` only with truth)."""
+        document = dataclasses.asdict(self)
+        for entry in document['joints'].values():
+            if entry['ground_truth_rmse'] is None:
+                del entry['ground_truth_rmse']
+        return document
+
+
+def input_summary(states: JointStates, data: Replayed, config: EstimatorConfig
+                  ) -> InputSummary:
     """Sample count, duration, rate, jitter, gaps and rejections of the input."""
     stamps = states.stamps_ns
-    estimator = data.estimator
+    counts, sampling = data.counts, data.plan.sampling
     # Steps on the time axis of the replay; duration and rate from the non-zero stamps.
-    steps = np.diff(row_times_ns(stamps, estimator.config.sample_period)) * 1e-9
+    steps = np.diff(row_times_ns(stamps, config.sample_period)) * 1e-9
     positive = steps[steps > 0]
     median = float(np.median(positive)) if positive.size else None
     duration, spanned_rows = stamp_span(stamps)
     present = np.isfinite(states.motor_angles).sum(axis=0)
-    status = estimator.status_count.sum(axis=0)
+    status = counts.status.sum(axis=0)
     rejected = dict(sorted(states.rejected.items()))
-    rejected.update({k: v for k, v in estimator.rejected.items() if v})
+    rejected.update(counts.rejected)
+    return InputSummary(
+        messages=states.messages,
+        samples=int(stamps.size),
+        joint_samples=int(np.isfinite(states.motor_angles).sum()),
+        duration_s=json_number(duration),
+        rate_hz=json_number(spanned_rows / duration) if duration > 0 else None,
+        step_median_s=median,
+        step_mean_s=json_number(duration / spanned_rows) if duration > 0 else None,
+        step_range_s=(sampling.low, sampling.high) if median else None,
+        uniform_sampling=sampling.uniform,
+        stamp_jitter_s=json_number(float(np.std(positive - median))) if median else None,
+        gaps=int((steps > 1.5 * median).sum()) if median else 0,
+        longest_gap_s=json_number(float(steps.max())) if steps.size else None,
+        resets=counts.resets,
+        samples_by_status={name: int(status[code])
+                           for code, name in enumerate(timing.STATUS_NAMES)},
+        rejected={k: int(v) for k, v in rejected.items()},
+        unknown_joint_names=int(states.unknown_names),
+        stale_samples={name: StaleCount(int(count), json_number(count / max(n, 1)))
+                       for name, count, n in zip(data.plan.joint_names, counts.stale,
+                                                 present)},
+        skip_stale=config.skip_stale)
+
+
+def lag_step(data: Replayed) -> float:
+    """Seconds per row of the decimated series: their mean step.
+
+    The series are every ``every``-th row: their mean step converts shifts in
+    rows to seconds (the median step is off by mean/median on uneven stamps).
+    """
+    seconds = data.trace.seconds
+    if seconds.size > 1 and seconds[-1] > seconds[0]:
+        return float(seconds[-1] - seconds[0]) / (seconds.size - 1)
+    return data.plan.diop_step * data.plan.every
+
+
+def _agreements(data: Replayed, step: float) -> tuple[list[dict[str, Agreement]], list[str]]:
+    """SIHD-2 vs Diop per joint and quantity, and why the lags that mean nothing do not."""
+    sihd2, diop = data.trace.methods['sihd2'], data.trace.methods['diop']
+    names = data.plan.joint_names
+    pairs = [(key, j) for j in range(len(names)) for key in QUANTITIES]
+    with ThreadPoolExecutor(2) as pool:  # numpy's FFTs release the GIL
+        lags = dict(zip(pairs, pool.map(lambda pair: estimate_lag(
+            sihd2.of(pair[0])[:, pair[1]], diop.of(pair[0])[:, pair[1]], step), pairs)))
+    agreements: list[dict[str, Agreement]] = []
+    undefined: list[str] = []
+    for j, name in enumerate(names):
+        resting = at_rest(diop.velocity[:, j])
+        agreements.append({})
+        for key in QUANTITIES:
+            sums, lag = data.agreement.sums[key], lags[(key, j)]
+            caveat = lag_caveat(sihd2.of(key)[:, j], diop.of(key)[:, j], lag, step, resting)
+            if caveat is not None:
+                undefined.append(f'{name} {key} ({caveat})')
+            agreements[j][key] = Agreement(
+                json_number(sums.rmse()[j]),
+                json_number(sums.largest[j]) if sums.count[j] else None,
+                None if caveat is not None else json_number(lag))
+    return agreements, undefined
+
+
+def _joints(data: Replayed, agreements: list[dict[str, Agreement]], shares: np.ndarray
+            ) -> dict[str, JointReport]:
+    """Every joint's figures."""
+    methods, truth = data.plan.methods, data.truth_rmse
+    sigma = data.sigma.sigma
+    return {name: JointReport(
+        {key: {m: json_number(sigma[key][m][j]) for m in methods} for key in QUANTITIES},
+        agreements[j],
+        {f'stage_{stage + 1}': json_number(shares[j, stage]) for stage in (0, 1)},
+        None if truth is None else {key: {m: json_number(truth[key][m][j]) for m in methods}
+                                    for key in QUANTITIES})
+        for j, name in enumerate(data.plan.joint_names)}
+
+
+def _parameters(data: Replayed, config: EstimatorConfig, options: ReplayOptions
+                ) -> dict[str, Any]:
+    """Return the report's ``parameters``: the configuration and Diop's settings used."""
+    plan = data.plan
     return {
-        'messages': states.messages,
-        'samples': int(stamps.size),
-        'joint_samples': int(np.isfinite(states.motor_angles).sum()),
-        'duration_s': json_number(duration),
-        'rate_hz': json_number(spanned_rows / duration) if duration > 0 else None,
-        'step_median_s': median,
-        'step_mean_s': json_number(duration / spanned_rows) if duration > 0 else None,
-        'step_range_s': [data.sampling.low, data.sampling.high] if median else None,
-        'uniform_sampling': data.sampling.uniform,
-        'stamp_jitter_s': json_number(float(np.std(positive - median))) if median else None,
-        'gaps': int((steps > 1.5 * median).sum()) if median else 0,
-        'longest_gap_s': json_number(float(steps.max())) if steps.size else None,
-        'resets': estimator.resets(),
-        'samples_by_status': {name: int(status[code])
-                              for code, name in enumerate(timing.STATUS_NAMES)},
-        'rejected': {k: int(v) for k, v in rejected.items()},
-        'unknown_joint_names': int(states.unknown_names),
-        'stale_samples': {name: {'count': int(count), 'share': json_number(count / max(n, 1))}
-                          for name, count, n in zip(data.joint_names, estimator.stale_count,
-                                                    present)},
-        'skip_stale': estimator.config.skip_stale,
+        **config.params.to_paper(), 'joint_names': list(config.joint_names),
+        'gear_ratio': config.gear_ratio, 'sample_period': config.sample_period,
+        'max_gap': config.max_gap, 'skip_stale': config.skip_stale,
+        'estimator': config.estimator, 'kalman.jerk_density': config.kalman.jerk_density,
+        'kalman.angle_variance': config.kalman.angle_variance,
+        'diop_window': plan.diop_window, 'diop_span_s': plan.diop_window * plan.diop_step,
+        'diop_degree': options.diop_degree, 'diop_at': options.diop_at,
+        'diop_step_s': plan.diop_step,
     }
 
 
-def build_report(states: JointStates, data: ReplayData, config: EstimatorConfig,
-                 options: ReplayOptions, bag: str, has_truth: bool,
-                 warnings: Sequence[ReportWarning] = ()) -> dict[str, Any]:
-    """Build the whole ``report.json`` document.
+def build_report(states: JointStates, data: Replayed, config: EstimatorConfig,
+                 options: ReplayOptions, bag: str,
+                 warnings: Sequence[ReportWarning] = ()) -> Report:
+    """Build the whole report.
 
     Args:
         states: The input.
@@ -72,119 +237,68 @@ def build_report(states: JointStates, data: ReplayData, config: EstimatorConfig,
         config: The configuration used.
         options: The replay's options.
         bag: The bag's path, as given.
-        has_truth: Whether the bag has ground truth.
         warnings: Warnings found before the replay (reading, joints); the
             report's own follow them.
     """
-    joints: dict[str, Any] = {}
-    seconds = data.series('seconds')
-    # The series are every ``every``-th row: their mean step converts shifts in
-    # rows to seconds (the median step is off by mean/median on uneven stamps).
-    lag_step = (float(seconds[-1] - seconds[0]) / (seconds.size - 1) if seconds.size > 1
-                and seconds[-1] > seconds[0] else data.diop_step * data.every)
-    estimator = data.estimator
-    shares = inside_shares(data.filters['sihd2'].inside_count, estimator.stepped_count)
-    undefined_lags = []
-    sihd2 = {key: data.series(f'sihd2.{key}') for key in QUANTITIES}
-    diop = {key: data.series(f'diop.{key}') for key in QUANTITIES}
-    pairs = [(key, j) for j in range(len(config.joint_names)) for key in QUANTITIES]
-    with ThreadPoolExecutor(2) as pool:  # numpy's FFTs release the GIL
-        lags = dict(zip(pairs, pool.map(lambda pair: estimate_lag(
-            sihd2[pair[0]][:, pair[1]], diop[pair[0]][:, pair[1]], lag_step), pairs)))
-    for j, name in enumerate(config.joint_names):
-        entry: dict[str, Any] = {'sigma': {}, 'sihd2_vs_diop': {}, 'inside_first_domain': {
-            f'stage_{stage + 1}': json_number(shares[j, stage]) for stage in (0, 1)}}
-        resting = at_rest(diop['velocity'][:, j])
-        for key in QUANTITIES:
-            entry['sigma'][key] = {}
-            for method in data.methods:
-                entry['sigma'][key][method] = json_number(finite_std(
-                    np.concatenate(data.window_values[(key, method)])[:, j]))
-            sums = data.agreement[key]
-            lag = lags[(key, j)]
-            caveat = lag_caveat(sihd2[key][:, j], diop[key][:, j], lag, lag_step, resting)
-            if caveat is not None:
-                undefined_lags.append(f'{name} {key} ({caveat})')
-            entry['sihd2_vs_diop'][key] = {
-                'rmse': json_number(sums.rmse()[j]),
-                'max_abs_difference': json_number(sums.largest[j]) if sums.count[j] else None,
-                'lag_s': None if caveat is not None else json_number(lag),
-            }
-        if has_truth:
-            entry['ground_truth_rmse'] = {
-                key: {method: json_number(data.truth_error[(key, method)].rmse()[j])
-                      for method in data.methods} for key in QUANTITIES}
-        joints[name] = entry
-    info = input_summary(states, data)
-    found = list(warnings) + data.warnings + _findings(data, info, joints, shares,
-                                                       undefined_lags)
-    return {
-        'bag': bag,
-        'methods': list(data.methods),
-        'node_estimator': data.node_method,
-        'warnings': [w.as_dict() for w in found],
-        'window_s': list(data.window),
-        'window_chosen_by': 'option' if options.window is not None else (
+    step = lag_step(data)
+    shares = inside_shares(data.counts.inside, data.counts.stepped)
+    agreements, undefined_lags = _agreements(data, step)
+    joints = _joints(data, agreements, shares)
+    info = input_summary(states, data, config)
+    found = (*warnings, *data.warnings, *_findings(data, info, joints, shares, undefined_lags))
+    seconds = data.trace.seconds
+    return Report(
+        bag=bag, methods=data.plan.methods, node_estimator=data.plan.node_method,
+        warnings=found, window_s=data.plan.sigma_window,
+        window_chosen_by='option' if options.window is not None else (
             'quietest_span' if any(w.code == SIGMA_WINDOW_MOVED for w in data.warnings)
             else 'paper'),
-        'window_samples': int(np.concatenate(
-            data.window_values[('velocity', 'sihd2')]).shape[0]),
-        'lag_resolution_s': lag_step,
-        'duration_covered_s': json_number(seconds[-1] - seconds[0]) if seconds.size else None,
-        'parameters': {
-            **config.params.to_paper(), 'joint_names': list(config.joint_names),
-            'gear_ratio': config.gear_ratio, 'sample_period': config.sample_period,
-            'max_gap': config.max_gap, 'skip_stale': config.skip_stale,
-            'estimator': config.estimator, 'kalman.jerk_density': config.kalman.jerk_density,
-            'kalman.angle_variance': config.kalman.angle_variance,
-            'diop_window': data.diop_window, 'diop_span_s': data.diop_window * data.diop_step,
-            'diop_degree': options.diop_degree, 'diop_at': options.diop_at,
-            'diop_step_s': data.diop_step,
-        },
-        'input': info,
-        'joints': joints,
-    }
+        window_samples=data.sigma.samples, lag_resolution_s=step,
+        duration_covered_s=json_number(seconds[-1] - seconds[0]) if seconds.size else None,
+        parameters=_parameters(data, config, options), input=info, joints=joints)
 
 
-def _findings(data: ReplayData, info: dict[str, Any], joints: dict[str, Any],
+def _findings(data: Replayed, info: InputSummary, joints: dict[str, JointReport],
               shares: np.ndarray, undefined_lags: list[str]) -> list[ReportWarning]:
     """Return the warnings the replay's own figures call for."""
     found = []
-    stale = {name: v for name, v in info['stale_samples'].items()
-             if (v['share'] or 0.0) >= STALE_WARN_SHARE}
+    plan = data.plan
+    stale = {name: v for name, v in info.stale_samples.items()
+             if (v.share or 0.0) >= STALE_WARN_SHARE}
     if stale:
-        what = ', '.join(f'{name} {v["share"]:.1%}' for name, v in stale.items())
+        what = ', '.join(f'{name} {v.share or 0.0:.1%}' for name, v in stale.items())
         action = ('skipped (--skip-stale): the estimator stepped over the real update '
-                  'interval' if info['skip_stale'] else 'used as new samples; --skip-stale '
+                  'interval' if info.skip_stale else 'used as new samples; --skip-stale '
                   'steps over them')
         found.append(ReportWarning(STALE_SAMPLES, (
             f'samples repeat the previous position exactly with a new stamp ({what}), as when '
             f'a driver publishes faster than its encoder updates; {action}')))
-    sampling = data.sampling
+    sampling = plan.sampling
     if not sampling.uniform:
         found.append(ReportWarning(UNEVEN_SAMPLING, (
             f'steps of {sampling.low * 1e3:.4g}–{sampling.high * 1e3:.4g} ms (median '
             f'{sampling.median * 1e3:.4g}, mean {sampling.mean * 1e3:.4g}): Diop is fit on '
-            f'the real stamps (resampled every {data.diop_step * 1e3:.4g} ms); SIHD-2 and '
+            f'the real stamps (resampled every {plan.diop_step * 1e3:.4g} ms); SIHD-2 and '
             'backward difference use each step')))
-    rows = data.stamps_ns.size
+    rows = plan.rows
     uncovered = [name for name, entry in joints.items()
-                 if entry['sigma']['velocity']['diop'] is None]
-    if rows <= data.diop_window:
+                 if entry.sigma['velocity']['diop'] is None]
+    if rows <= plan.diop_window:
         found.append(ReportWarning(DIOP_NOT_COVERED, (
-            f'Diop needs {data.diop_window + 1} samples '
-            f'({data.diop_window * data.diop_step:.3g} s) and the recording has {rows}: no '
+            f'Diop needs {plan.diop_window + 1} samples '
+            f'({plan.diop_window * plan.diop_step:.3g} s) and the recording has {rows}: no '
             'Diop estimate, no SIHD-2 vs Diop comparison; shorten --diop-span')))
     elif uncovered:
         found.append(ReportWarning(DIOP_NOT_COVERED, (
-            f'no Diop estimate in the σ window {data.window[0]:g}–{data.window[1]:g} s for '
-            f'{", ".join(uncovered)}: its {data.diop_window * data.diop_step:.3g} s window '
+            f'no Diop estimate in the σ window {plan.sigma_window[0]:g}–'
+            f'{plan.sigma_window[1]:g} s for '
+            f'{", ".join(uncovered)}: its {plan.diop_window * plan.diop_step:.3g} s window '
             'does not fit there; move --window or shorten --diop-span')))
     if undefined_lags:
         found.append(ReportWarning(LAG_UNDEFINED, (
             'lag_s is null for ' + '; '.join(undefined_lags))))
     degenerate = [f'{name} stage {stage + 1} {shares[j, stage]:.1%}'
-                  for j, name in enumerate(data.joint_names) for stage in (0, 1)
+                  for j, name in enumerate(plan.joint_names) for stage in (0, 1)
                   if shares[j, stage] < MIN_INSIDE_SHARE]
     if degenerate:
         found.append(ReportWarning(DEGENERATE_PROJECTOR, (
@@ -194,63 +308,69 @@ def _findings(data: ReplayData, info: dict[str, Any], joints: dict[str, Any],
     return found
 
 
-def table_1(report: dict[str, Any]) -> list[str]:
+def table_1(report: Report) -> list[str]:
     """Markdown rows of Table 1: σ of velocity and acceleration per joint and method."""
-    window = report['window_s']
-    methods = report['methods']
+    window = report.window_s
+    methods = report.methods
     lines = [f'Standard deviation in {window[0]:g}–{window[1]:g} s '
-             f'({report["window_samples"]} samples)', '',
+             f'({report.window_samples} samples)', '',
              '| joint | ' + ' | '.join(
                  f'σ {LABELS[m]} ({UNITS[key]})' for key in QUANTITIES for m in methods) + ' |',
              '|---' * (1 + len(QUANTITIES) * len(methods)) + '|']
-    for name, entry in report['joints'].items():
-        cells = [cell(entry['sigma'][key][m]) for key in QUANTITIES for m in methods]
+    for name, entry in report.joints.items():
+        cells = [cell(entry.sigma[key][m]) for key in QUANTITIES for m in methods]
         lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
     return lines
 
 
-def node_topics_line(report: dict[str, Any]) -> str:
+def node_topics_line(report: Report) -> str:
     """Which estimator the node's topics of ``estimates/`` carry, in words."""
-    method = report['node_estimator']
+    method = report.node_estimator
     return (f'`{NODE_STATES}` and `{NODE_ESTIMATES}` in `estimates/` carry the '
             f'**{LABELS[method]}** estimate (`estimator: {method}`), as sihd_node with these '
             'parameters publishes it.')
 
 
-def markdown(report: dict[str, Any]) -> str:
+def _comparison_lines(report: Report) -> list[str]:
+    """SIHD-2 vs Diop and, with ground truth, the RMSE against it."""
+    lines = ['', '## SIHD-2 vs Diop et al.', '',
+             '| joint | quantity | RMSE | max abs difference | lag (s) |',
+             '|---|---|---|---|---|']
+    for name, entry in report.joints.items():
+        for key in QUANTITIES:
+            a = entry.sihd2_vs_diop[key]
+            lines.append(f'| {name} | {key} ({UNITS[key]}) | {cell(a.rmse)} | '
+                         f'{cell(a.max_abs_difference)} | {cell(a.lag_s)} |')
+    if any(e.ground_truth_rmse is not None for e in report.joints.values()):
+        lines += ['', '## RMSE against ground truth', '',
+                  '| joint | quantity | ' + ' | '.join(LABELS[m] for m in report.methods)
+                  + ' |', '|---' * (2 + len(report.methods)) + '|']
+        for name, entry in report.joints.items():
+            truth = entry.ground_truth_rmse or {}
+            for key in QUANTITIES:
+                lines.append(f'| {name} | {key} ({UNITS[key]}) | '
+                             + ' | '.join(cell(truth[key][m]) for m in report.methods) + ' |')
+    return lines
+
+
+def markdown(report: Report) -> str:
     """``report.md``: the same content as readable tables, Table 1 first."""
-    lines = [f'# sihd_replay report: {report["bag"]}', '', node_topics_line(report), '']
-    lines += markdown_lines(ReportWarning(**w) for w in report['warnings'])
+    lines = [f'# sihd_replay report: {report.bag}', '', node_topics_line(report), '']
+    lines += markdown_lines(report.warnings)
     lines += ['## Table 1', '']
     lines += table_1(report)
-    lines += ['', '## SIHD-2 vs Diop et al.', '',
-              '| joint | quantity | RMSE | max abs difference | lag (s) |',
-              '|---|---|---|---|---|']
-    for name, entry in report['joints'].items():
-        for key in QUANTITIES:
-            a = entry['sihd2_vs_diop'][key]
-            lines.append(f'| {name} | {key} ({UNITS[key]}) | {cell(a["rmse"])} | '
-                         f'{cell(a["max_abs_difference"])} | {cell(a["lag_s"])} |')
-    if any('ground_truth_rmse' in e for e in report['joints'].values()):
-        lines += ['', '## RMSE against ground truth', '',
-                  '| joint | quantity | ' + ' | '.join(LABELS[m] for m in report['methods'])
-                  + ' |', '|---' * (2 + len(report['methods'])) + '|']
-        for name, entry in report['joints'].items():
-            for key in QUANTITIES:
-                r = entry['ground_truth_rmse'][key]
-                lines.append(f'| {name} | {key} ({UNITS[key]}) | '
-                             + ' | '.join(cell(r[m]) for m in report['methods']) + ' |')
-    info = report['input']
+    lines += _comparison_lines(report)
+    info = report.input
     lines += ['', '## Input', '', '| item | value |', '|---|---|']
     for key in ('messages', 'samples', 'joint_samples', 'duration_s', 'rate_hz',
                 'step_median_s', 'step_mean_s', 'stamp_jitter_s', 'gaps', 'longest_gap_s',
                 'resets', 'unknown_joint_names'):
-        value = info[key]
+        value = getattr(info, key)
         lines.append(f'| {key} | {cell(value) if isinstance(value, float) else value} |')
-    for reason, count in info['rejected'].items():
+    for reason, count in info.rejected.items():
         lines.append(f'| rejected: {reason} | {count} |')
-    for name, stale in info['stale_samples'].items():
-        lines.append(f'| stale samples: {name} | {stale["count"]} ({cell(stale["share"])}) |')
+    for name, stale in info.stale_samples.items():
+        lines.append(f'| stale samples: {name} | {stale.count} ({cell(stale.share)}) |')
     lines += ['', '## Parameters', '', '| name | value |', '|---|---|']
-    lines += [f'| {k} | {v} |' for k, v in report['parameters'].items()]
+    lines += [f'| {k} | {v} |' for k, v in report.parameters.items()]
     return '\n'.join(lines) + '\n'

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -81,10 +83,15 @@ def test_lag_step_is_the_mean_step_on_uneven_stamps() -> None:
     t = (stamps - stamps[0]) * 1e-9
     states, data, config, options = replayed_rows(stamps, np.sin(t)[:, None])
     # Give the report's lag a known answer: SIHD-2 exactly 0.1 s behind Diop in time.
-    seconds = data.series('seconds')
-    data.decimated['diop.velocity'] = [np.cos(seconds)[:, None]]
-    data.decimated['sihd2.velocity'] = [np.cos(seconds - 0.1)[:, None]]
-    report = build_report(states, data, config, options, 'uneven', False)
-    lag = report['joints']['j1']['sihd2_vs_diop']['velocity']['lag_s']
+    trace = data.trace
+    seconds = trace.seconds
+    methods = {**trace.methods,
+               'diop': dataclasses.replace(trace.methods['diop'],
+                                           velocity=np.cos(seconds)[:, None]),
+               'sihd2': dataclasses.replace(trace.methods['sihd2'],
+                                            velocity=np.cos(seconds - 0.1)[:, None])}
+    data = dataclasses.replace(data, trace=dataclasses.replace(trace, methods=methods))
+    report = build_report(states, data, config, options, 'uneven')
+    lag = report.joints['j1'].sihd2_vs_diop['velocity'].lag_s
     assert lag == pytest.approx(0.1, abs=2e-3)
-    assert report['lag_resolution_s'] == pytest.approx(32e-3 / 3, rel=1e-3)
+    assert report.lag_resolution_s == pytest.approx(32e-3 / 3, rel=1e-3)
