@@ -1,4 +1,4 @@
-"""Diop et al. as the offline reference: its default settings, and the rule for uneven stamps.
+"""Diop et al. as the offline reference: the rule for even and uneven stamps.
 
 On stamps within :data:`~sihd_ros.analysis.sampling.UNIFORM_TOLERANCE` of a
 uniform grid the observer runs as FIR filters at the median step; otherwise
@@ -14,17 +14,11 @@ from typing import Optional
 
 import numpy as np
 
+from sihd_ros.analysis.diop_settings import DIOP_AT, DIOP_DEGREE
 from sihd_ros.estimation.cascade import Estimate
 from sihd_ros.estimation.diop import diop, diop_resampled
 
-__all__ = ['DIOP_AT', 'DIOP_DEGREE', 'DIOP_SPAN', 'fit_diop']
-
-#: Window span (s): the paper's 2000 samples at 1 kHz.
-DIOP_SPAN = 2.0
-#: Degree N of the fitted polynomial (the paper's).
-DIOP_DEGREE = 4
-#: Evaluation point: ``'center'``, the zero-lag offline reference (``'end'``: causal).
-DIOP_AT = 'center'
+__all__ = ['fit_diop']
 
 
 def fit_diop(seconds: np.ndarray, angles: np.ndarray, step: float, window: int,

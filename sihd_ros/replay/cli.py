@@ -11,8 +11,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 import sys
-from typing import Any, Optional, Sequence, TYPE_CHECKING
+from typing import Optional, Sequence, TYPE_CHECKING
 
+from sihd_ros.analysis.diop_settings import DIOP_AT, DIOP_DEGREE, DIOP_SPAN
 from sihd_ros.bags.selection import add_joint_options
 from sihd_ros.replay.methods import METHODS, REQUIRED
 
@@ -21,7 +22,7 @@ if TYPE_CHECKING:
 
 #: ``sihd_ros.estimation.diop.EVALUATION_POINTS``, spelled out so that parsing
 #: imports nothing heavy (a test checks they agree).
-DIOP_AT = ('center', 'end')
+DIOP_POINTS = ('center', 'end')
 
 
 def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
@@ -48,15 +49,12 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         help='σ window, seconds from the first stamp (Table 1; default: '
                         "the paper's 29 31 when the recording covers it, else its quietest "
                         '2 s)')
-    # Diop's defaults are sihd_ros.analysis.diop_reference's: only given values are passed on.
-    parser.add_argument('--diop-span', type=float, default=None, metavar='SECONDS',
-                        help="Diop window as a time span (default 2: the paper's 2000 samples "
-                        'at 1 kHz)')
+    parser.add_argument('--diop-span', type=float, default=DIOP_SPAN, metavar='SECONDS',
+                        help="Diop window as a time span (the paper's 2000 samples at 1 kHz)")
     parser.add_argument('--diop-window', type=int, default=None,
                         help='W in samples (overrides --diop-span)')
-    parser.add_argument('--diop-degree', type=int, default=None, help='N (default 4)')
-    parser.add_argument('--diop-at', choices=DIOP_AT, default=None,
-                        help='evaluation point (default center)')
+    parser.add_argument('--diop-degree', type=int, default=DIOP_DEGREE, help='N')
+    parser.add_argument('--diop-at', choices=DIOP_POINTS, default=DIOP_AT)
     parser.add_argument('--methods', default=','.join(METHODS),
                         help='comma-separated methods of the report, of '
                         f'{", ".join(METHODS)} (default: all; {", ".join(REQUIRED)} and the '
@@ -80,12 +78,10 @@ def job_of(args: argparse.Namespace) -> BagJob:
     from sihd_ros.replay.pipeline import ReplayOptions
 
     config = replay_config(args.params, setting_overrides(args))
-    given: dict[str, Any] = {key: value for key, value in (
-        ('window', args.window and tuple(args.window)), ('diop_window', args.diop_window),
-        ('diop_degree', args.diop_degree), ('diop_at', args.diop_at),
-        ('diop_span', args.diop_span)) if value is not None}
     methods = tuple(m.strip() for m in args.methods.split(',') if m.strip())
-    return BagJob(config, ReplayOptions(**given, methods=methods),
+    options = ReplayOptions(args.window and tuple(args.window), args.diop_window,
+                            args.diop_degree, args.diop_at, args.diop_span, methods)
+    return BagJob(config, options,
                   Outputs(args.out, args.force, args.csv, not args.no_plots),
                   Source(args.topic, args.joints))
 

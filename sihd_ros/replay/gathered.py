@@ -19,7 +19,7 @@ from sihd_ros.analysis.sampling import Sampling
 from sihd_ros.bags.reader import GroundTruth
 from sihd_ros.estimation.cascade import Estimate
 
-__all__ = ['Agreement', 'Block', 'Plan', 'Series', 'SigmaSamples', 'Timeline', 'Trace',
+__all__ = ['AgreementSums', 'Block', 'Plan', 'Series', 'SigmaSamples', 'Timeline', 'Trace',
            'TraceBuilder', 'TruthComparison', 'WindowSamples']
 
 #: Rows kept for plots and the lag estimate, at most, per joint.
@@ -242,13 +242,13 @@ class WindowSamples:
 
 
 @dataclass
-class Agreement:
+class AgreementSums:
     """SIHD-2 minus Diop, summed per quantity over the whole recording."""
 
     sums: dict[str, ErrorSums] = field(default_factory=dict)
 
     @classmethod
-    def of(cls, plan: Plan) -> Agreement:
+    def of(cls, plan: Plan) -> AgreementSums:
         """Empty sums for the plan's joints."""
         return cls({key: ErrorSums.zeros(len(plan.joint_names)) for key in QUANTITIES})
 

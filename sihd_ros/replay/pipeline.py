@@ -15,14 +15,14 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from sihd_ros.analysis.diop_reference import DIOP_AT, DIOP_DEGREE, DIOP_SPAN
+from sihd_ros.analysis.diop_settings import DIOP_AT, DIOP_DEGREE, DIOP_SPAN
 from sihd_ros.analysis.sampling import row_times_ns, Sampling
 from sihd_ros.analysis.windows import diop_window, sigma_window
 from sihd_ros.bags.reader import GroundTruth, JointStates
 from sihd_ros.estimation.diop import EVALUATION_POINTS, window_offset
-from sihd_ros.replay.gathered import (Agreement, Block, DECIMATED_ROWS, Plan, SigmaSamples,
-                                      Timeline, Trace, TraceBuilder, TruthComparison,
-                                      WindowSamples)
+from sihd_ros.replay.gathered import (AgreementSums, Block, DECIMATED_ROWS, Plan,
+                                      SigmaSamples, Timeline, Trace, TraceBuilder,
+                                      TruthComparison, WindowSamples)
 from sihd_ros.replay.methods import METHODS, REQUIRED
 from sihd_ros.replay.sinks import Sink
 from sihd_ros.replay.sources import EstimateSource, EstimatorCounts
@@ -96,7 +96,7 @@ class Replayed:
 
     plan: Plan
     sigma: SigmaSamples
-    agreement: Agreement
+    agreement: AgreementSums
     truth_rmse: Optional[dict[str, dict[str, np.ndarray]]]
     trace: Trace
     counts: EstimatorCounts
@@ -173,7 +173,7 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
     plan, timeline, warnings = plan_replay(states, config, options, truth_rows.size)
     trace = TraceBuilder(plan, timeline.seconds)
     window = WindowSamples(plan, timeline.seconds)
-    agreement = Agreement.of(plan)
+    agreement = AgreementSums.of(plan)
     compared = None if truth is None else TruthComparison(plan, truth, truth_rows,
                                                           timeline.seconds, trace)
     takers: list[Callable[[Block], None]] = [window.add, agreement.add, trace.add]

@@ -51,7 +51,7 @@ from typing import Callable, NamedTuple, Optional
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from sihd_ros.analysis import diop_reference
+from sihd_ros.analysis import diop_settings
 from sihd_ros.analysis.diop_reference import fit_diop
 from sihd_ros.analysis.gaps import fill_gaps
 from sihd_ros.analysis.quantities import QUANTITIES
@@ -92,8 +92,8 @@ HOLDOUT_SHARE = 0.25
 #: Target length (s) of a held-out block; blocks come in fours, the third held out.
 HOLDOUT_BLOCK = 5.0
 #: Diop et al. reference: the replay's window span (s) and degree (the paper's at 1 kHz).
-DIOP_SPAN = diop_reference.DIOP_SPAN
-DIOP_DEGREE = diop_reference.DIOP_DEGREE
+DIOP_SPAN = diop_settings.DIOP_SPAN
+DIOP_DEGREE = diop_settings.DIOP_DEGREE
 
 
 @dataclass(frozen=True)

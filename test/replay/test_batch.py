@@ -14,7 +14,7 @@ from sihd_ros.replay import batch, cli
 
 
 def test_cli_choices_spell_out_the_estimation_constants() -> None:
-    assert cli.DIOP_AT == EVALUATION_POINTS
+    assert cli.DIOP_POINTS == EVALUATION_POINTS
 
 
 @pytest.mark.parametrize('module, heavy', [
