@@ -10,6 +10,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional, Union
 
+from sihd_ros.analysis import diop_settings
+
 #: References a recording can be scored against (``auto``: the first the bag has).
 REFERENCES = ('auto', 'truth', 'measured', 'smoother', 'diop')
 #: ``--tune all``: the paper's eight but μ, which only rescales every λ, and the
@@ -22,8 +24,8 @@ OBJECTIVES = {'velocity': ('velocity',), 'acceleration': ('acceleration',),
               'both': ('velocity', 'acceleration')}
 #: Share of each bag held out of the search (``--holdout``).
 HOLDOUT_SHARE = 0.25
-#: Span (s) of the ``diop`` reference's window: the paper's 2000 samples at 1 kHz.
-DIOP_SPAN = 2.0
+#: Span (s) of the ``diop`` reference's window: the replay's, the paper's 2000 samples at 1 kHz.
+DIOP_SPAN = diop_settings.DIOP_SPAN
 
 
 @dataclass(frozen=True)

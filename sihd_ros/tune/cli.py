@@ -8,8 +8,8 @@ import sys
 from typing import Any, Optional, Sequence
 
 # Light imports only: ``--help`` and the argument checks load no numpy, numba or rosbags.
+from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.bags.selection import add_joint_options, setting_overrides
-from sihd_ros.replay.methods import QUANTITIES
 from sihd_ros.tune.choices import ALL, OBJECTIVES, REFERENCES, TuneOptions
 
 #: ``--estimator``: the node's ``estimator`` values (``sihd_ros.settings.ESTIMATORS``,
