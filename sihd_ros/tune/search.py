@@ -21,9 +21,7 @@ are the feasible trials at least as good, in every objective quantity, as the
 base set (eq. 32 unless ``--params`` says otherwise) and as the best feasible
 starting point (the base and the hand changes of :data:`HAND_POINTS`, tried
 first): the search may not trade one quantity's accuracy for the other's
-against a set already known (at 100 Hz with 3× the encoder noise the least
-error traded a worse velocity than eq. 32's for a 6× better acceleration).
-The chosen set is the least noisy admissible trial whose error is within
+against a set already known. The chosen set is the least noisy admissible trial whose error is within
 ``margin`` of the least.
 """
 
