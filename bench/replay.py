@@ -22,8 +22,9 @@ import time
 import numpy as np
 from rosbags.highlevel import AnyReader
 
-from sihd_ros.bags.codec import joint_state_layout
-from sihd_ros.bags.writer import bag_writer, TYPESTORE, write_interleaved
+from sihd_ros.bags.writer import bag_writer, write_interleaved
+from sihd_ros.messages.cdr import joint_state_layout
+from sihd_ros.messages.typestore import TYPESTORE
 
 NAMES = tuple(f'winch_{i}' for i in range(1, 9))
 BIN = Path(sys.executable).parent

@@ -61,6 +61,7 @@ def live() -> None:
     from sihd_ros.bags.reader import read_bag
     from sihd_ros.estimator import WinchEstimator
     from sihd_ros.live import EstimateRecorder, spin_until
+    from sihd_ros.messages.names import JOINT_STATES, NODE_ESTIMATES
     from sihd_ros.settings import load_config
 
     print(f'\n== 2. live: sihd_play → sihd_node → recorder, first {LIVE_SECONDS:g} s of '
@@ -75,7 +76,7 @@ def live() -> None:
     player = None
     try:
         if not spin_until(executor, lambda: recorder.count_publishers(
-                '/sihd_node/joint_estimates') > 0, 30.0):
+                NODE_ESTIMATES) > 0, 30.0):
             sys.exit('demo: sihd_node did not come up within 30 s')
         player = subprocess.Popen([str(bin_dir / 'sihd_play'), str(BAG), '--duration',
                                    str(LIVE_SECONDS), '--wait-subscribers', '1'])
@@ -91,7 +92,7 @@ def live() -> None:
         rclpy.try_shutdown()
 
     config, _ = load_config(PARAMS)
-    states, _ = read_bag(BAG, '/joint_states', config.joint_names)
+    states, _ = read_bag(BAG, JOINT_STATES, config.joint_names)
     offline_estimate = WinchEstimator(config).process(states.stamps_ns,
                                                       states.motor_angles).estimate
     row_of = {int(s): k for k, s in enumerate(states.stamps_ns)}

@@ -11,13 +11,14 @@ from typing import Callable
 import numpy as np
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sihd_ros.messages.names import NODE_ESTIMATES
 from trajectory_msgs.msg import JointTrajectory
 
 
 class EstimateRecorder(Node):
     """Records ``JointTrajectory`` estimates with their arrival time."""
 
-    def __init__(self, topic: str = '/sihd_node/joint_estimates',
+    def __init__(self, topic: str = NODE_ESTIMATES,
                  name: str = 'sihd_recorder', depth: int = 1000, **kwargs) -> None:
         super().__init__(name, **kwargs)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,

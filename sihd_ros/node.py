@@ -31,11 +31,12 @@ from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
-from sihd_ros.bags.codec import estimate_layouts
-from sihd_ros.bags.joint_states import JointStateDecoder
 from sihd_ros.estimation import timing
 from sihd_ros.estimator import Restart, WinchEstimator
-from sihd_ros.settings import BY_NAME, EstimatorConfig, NODE_NAME, Setting, SETTINGS
+from sihd_ros.messages import names
+from sihd_ros.messages.cdr import estimate_layouts
+from sihd_ros.messages.joint_states import JointStateDecoder
+from sihd_ros.settings import BY_NAME, EstimatorConfig, Setting, SETTINGS
 from trajectory_msgs.msg import JointTrajectory
 
 #: Callback times kept for the diagnostics percentiles.
@@ -83,7 +84,7 @@ class SihdNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         # Undeclared names reach _check_parameters, which refuses them with this
         # node's name; rclpy's own parameters (use_sim_time, ...) are accepted.
-        super().__init__(NODE_NAME, allow_undeclared_parameters=True, **kwargs)
+        super().__init__(names.NODE_NAME, allow_undeclared_parameters=True, **kwargs)
         for setting in SETTINGS:
             self.declare_parameter(setting.name, setting.default, descriptor(setting))
         # get_parameter_or: an empty YAML list (joint_names: []) leaves the parameter unset.
@@ -99,15 +100,16 @@ class SihdNode(Node):
                        'reliable' else ReliabilityPolicy.BEST_EFFORT)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.values['qos_depth'],
                          reliability=reliability)
-        self.states_publisher = self.create_publisher(JointState, '~/joint_states', OUTPUT_DEPTH)
+        self.states_publisher = self.create_publisher(
+            JointState, f'~/{names.STATES}', OUTPUT_DEPTH)
         self.estimates_publisher = self.create_publisher(
-            JointTrajectory, '~/joint_estimates', OUTPUT_DEPTH)
-        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics',
+            JointTrajectory, f'~/{names.ESTIMATES}', OUTPUT_DEPTH)
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            10)
         # Raw CDR in and out: the fixed layouts are read and written with numpy,
         # which costs a fraction of rclpy's message conversion at 1 kHz.
         self.subscription = self.create_subscription(
-            JointState, 'joint_states', self._on_joint_state, qos, raw=True)
+            JointState, names.INPUT, self._on_joint_state, qos, raw=True)
         # A steady clock: with use_sim_time and no /clock publisher, ROS time stands
         # still, and a timer on it would never report the missing input.
         self.diagnostics_timer = self.create_timer(

@@ -20,6 +20,9 @@ import sys
 import time
 from typing import Callable, Iterable, Iterator, Optional, Sequence, TYPE_CHECKING
 
+from sihd_ros.messages.names import JOINT_STATES
+from sihd_ros.options import add_topic_option
+
 if TYPE_CHECKING:  # rclpy is imported when playing, not for --help
     from rclpy.executors import Executor
     from rclpy.node import Node
@@ -49,8 +52,8 @@ class PlayOptions:
         loop: Play the bag again and again until interrupted.
     """
 
-    topic: str = '/joint_states'
-    out_topic: str = '/joint_states'
+    topic: str = JOINT_STATES
+    out_topic: str = JOINT_STATES
     rate: float = 1.0
     duration: Optional[float] = None
     subscribers: int = 1
@@ -135,7 +138,8 @@ def play(node: Node, bag: Path, options: PlayOptions) -> int:
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
-    from sihd_ros.bags.reader import JOINT_STATE, open_bag, topic_connections
+    from sihd_ros.bags.reader import open_bag, topic_connections
+    from sihd_ros.messages.names import JOINT_STATE
 
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                      reliability=ReliabilityPolicy.RELIABLE if options.reliable
@@ -242,8 +246,8 @@ def parser() -> argparse.ArgumentParser:
     result = argparse.ArgumentParser(prog='sihd_play', description=__doc__.splitlines()[0],
                                      epilog='Arguments after --ros-args go to ROS.')
     result.add_argument('bag', type=Path)
-    result.add_argument('--topic', default='/joint_states', help='JointState topic in the bag')
-    result.add_argument('--to', default='/joint_states', help='topic to publish on')
+    add_topic_option(result, 'JointState topic in the bag')
+    result.add_argument('--to', default=JOINT_STATES, help='topic to publish on')
     result.add_argument('--rate', type=rate_value, default=1.0,
                         help='speed factor (0.5: half speed), or "max": as fast as the '
                         'subscribers take it')

@@ -16,9 +16,9 @@ from typing import Any, Mapping, Optional, Sequence
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.kalman_params import KalmanParams
 from sihd_ros.estimation.params import check_range, interval_text, PAPER_RANGES
+from sihd_ros.messages.names import NODE_NAME
 import yaml
 
-NODE_NAME = 'sihd_node'
 #: θb value meaning "the same as the stage's θ" (θa).
 SAME_THETA = -1.0
 #: Values of the ``estimator`` setting: SIHD-2 (the default) or the Kalman filter.

@@ -15,8 +15,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode  # noqa: E402
 from rosbags.typesys import get_typestore, Stores  # noqa: E402
 
-from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout  # noqa: E402
-from sihd_ros.bags.writer import TYPESTORE  # noqa: E402
+from sihd_ros.messages.cdr import joint_state_layout, joint_trajectory_layout  # noqa: E402
+from sihd_ros.messages.typestore import TYPESTORE  # noqa: E402
 from sihd_ros.sim.cli import write_recording  # noqa: E402
 from sihd_ros.sim.measurement import Measurement  # noqa: E402
 from sihd_ros.sim.recording import simulate  # noqa: E402

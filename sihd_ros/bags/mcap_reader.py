@@ -19,8 +19,8 @@ import zlib
 from mcap.reader import make_reader
 import numpy as np
 
-from sihd_ros.bags.codec import RawMessages
 from sihd_ros.bags.mcap_writer import CHUNK, MESSAGE, MESSAGE_HEADER, MESSAGE_INDEX
+from sihd_ros.messages.cdr import RawMessages
 import zstandard
 
 

@@ -10,14 +10,14 @@ from typing import Callable, Iterable, Iterator, Optional, Sequence
 import numpy as np
 from rosbags.highlevel import AnyReader
 
-from sihd_ros.bags.codec import joint_trajectory_layout, Layout, RawMessages
-from sihd_ros.bags.joint_states import JOINT_STATE, JointStateDecoder
 from sihd_ros.bags.mcap_reader import IndexUnusable, read_indexed
 from sihd_ros.bags.recovery import mcap_files, Recovery
-from sihd_ros.bags.writer import TYPESTORE
+from sihd_ros.messages.cdr import joint_trajectory_layout, Layout, RawMessages
+from sihd_ros.messages.joint_states import JointStateDecoder
+from sihd_ros.messages.names import JOINT_STATE, JOINT_TRAJECTORY
+from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.report_warnings import MALFORMED_GROUND_TRUTH
 
-JOINT_TRAJECTORY = 'trajectory_msgs/msg/JointTrajectory'
 #: Reason in ``JointStates.rejected``: a ground-truth message that does not decode
 #: (the name of the warning it leads to).
 MALFORMED_TRUTH = MALFORMED_GROUND_TRUTH

@@ -1,65 +1,25 @@
-"""Which joints of a bag to estimate: ``--joints auto|A,B,…``, ``--gear-ratio``, ``--skip-stale``.
+"""A bag read with the joints the options select (:mod:`sihd_ros.options`).
 
 Shared by the command-line tools that read bags (``sihd_replay``, ``sihd_tune``):
-the options override the parameter file, and :func:`read_joint_states` reads
-the bag with the joints they select, saying what it chose and what is missing.
+:func:`read_joint_states` reads the bag with the joints ``--joints`` selects,
+saying what it chose and what is missing.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 from pathlib import Path
-from typing import Any, Callable, Optional, TYPE_CHECKING
+from typing import Callable, Optional, TYPE_CHECKING
 
+from sihd_ros.options import AUTO
 from sihd_ros.report_warnings import (JOINT_ABSENT, MALFORMED_GROUND_TRUTH, ReportWarning,
                                       TRUNCATED_BAG)
 
-if TYPE_CHECKING:  # the options are added before numpy, rosbags and numba load
+if TYPE_CHECKING:  # numpy, rosbags and numba load when a bag is read
     from sihd_ros.bags.reader import GroundTruth, JointStates
     from sihd_ros.settings import EstimatorConfig
 
-#: ``--joints`` value: the configured joints if the bag has any, else all of its joints.
-AUTO = 'auto'
-#: Topic of the exact values in simulated recordings (``sihd_sim`` writes it).
-GROUND_TRUTH = '/craft/ground_truth'
-
-
-def joint_list(text: str) -> str | tuple[str, ...]:
-    """Parse ``--joints``: ``auto`` or comma-separated names (argparse type)."""
-    from sihd_ros.settings import BY_NAME
-    if text == AUTO:
-        return AUTO
-    names = tuple(name.strip() for name in text.split(','))
-    try:
-        BY_NAME['joint_names'].check(list(names))
-    except ValueError as error:
-        raise argparse.ArgumentTypeError(f'{error}; give auto or NAME,NAME,…') from None
-    return names
-
-
-def add_joint_options(parser: argparse.ArgumentParser) -> None:
-    """Add ``--joints``, ``--gear-ratio``, ``--[no-]skip-stale`` (they override ``--params``)."""
-    parser.add_argument('--joints', type=joint_list, default=None, metavar='auto|A,B,…',
-                        help='joints to estimate: auto = the configured ones if the bag has '
-                        'any, else every joint of the topic; or names (default: --params)')
-    parser.add_argument('--gear-ratio', type=float, default=None, metavar='R',
-                        help='motor turns per output turn (default: --params, else 8)')
-    parser.add_argument('--skip-stale', action=argparse.BooleanOptionalAction, default=None,
-                        help='skip samples repeating the previous position with a new stamp '
-                        '(default: --params, else no)')
-
-
-def setting_overrides(args: argparse.Namespace) -> list[tuple[str, Any]]:
-    """Return the settings the joint options override, as ``load_config`` takes them."""
-    overrides: list[tuple[str, Any]] = []
-    if isinstance(args.joints, tuple):
-        overrides.append(('joint_names', list(args.joints)))
-    if args.gear_ratio is not None:
-        overrides.append(('gear_ratio', args.gear_ratio))
-    if args.skip_stale is not None:
-        overrides.append(('skip_stale', args.skip_stale))
-    return overrides
+__all__ = ['read_joint_states', 'Selection']
 
 
 @dataclasses.dataclass(frozen=True)

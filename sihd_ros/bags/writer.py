@@ -1,4 +1,7 @@
-"""Writing rosbag2 bags (MCAP with zstd chunks, Jazzy metadata v9) atomically.
+"""Writing rosbag2 bags (MCAP with zstd chunks, Jazzy metadata v9).
+
+Into a staging path of :func:`~sihd_ros.output.atomic_output`, so that a
+failure leaves no bag that looks complete.
 
 The MCAP file comes from :class:`~sihd_ros.bags.mcap_writer.McapWriter`
 (blocks of messages at once); the schemas are the ros2msg definitions that
@@ -11,47 +14,15 @@ from __future__ import annotations
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-import shutil
-import tempfile
 from typing import Callable, Iterator, Optional, Sequence
 
 import numpy as np
-from rosbags.typesys import get_typestore, Stores
 
 from sihd_ros.bags.mcap_writer import McapWriter, MessageBlock, Messages
+from sihd_ros.messages.typestore import TYPESTORE
 import yaml
 
-#: The one type store of the package: ROS 2 Jazzy.
-TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-
-
-class OutputExistsError(FileExistsError):
-    """The output path exists and overwriting was not asked for."""
-
-
-@contextmanager
-def atomic_output(path: Path, force: bool = False) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``, renamed to it only on success.
-
-    Nothing that looks complete is left behind on failure: the temporary
-    directory is removed, and an existing ``path`` is replaced only at the end.
-
-    Raises:
-        OutputExistsError: ``path`` exists and ``force`` is false.
-    """
-    path = Path(path)
-    if path.exists() and not force:
-        raise OutputExistsError(f'{path} exists; pass --force to overwrite it')
-    path.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f'.{path.name}.', suffix='.partial',
-                                    dir=path.parent))
-    try:
-        yield staging / path.name
-        if path.exists():
-            shutil.rmtree(path) if path.is_dir() else path.unlink()
-        (staging / path.name).rename(path)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+__all__ = ['bag_writer', 'BagWriter', 'Connection', 'write_interleaved']
 
 
 @dataclass(frozen=True)

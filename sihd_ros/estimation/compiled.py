@@ -7,7 +7,6 @@ the interpreter, which the tests use to check both paths agree.
 from __future__ import annotations
 
 from importlib import import_module
-import os
 from types import ModuleType
 from typing import Any, Callable, Optional, TypeVar
 

@@ -24,8 +24,8 @@ from typing import Optional
 
 import numpy as np
 
-from sihd_ros.estimation.compiled import jit
 from sihd_ros.estimation.cascade import ArrayLike, block_inputs, Estimate
+from sihd_ros.estimation.compiled import jit
 from sihd_ros.estimation.kalman_params import KalmanParams
 from sihd_ros.estimation.kernel import skip_sample
 from sihd_ros.estimation.noise import AngleNoise

@@ -18,7 +18,7 @@ import sys
 from typing import Any, Callable, Iterator, Sequence
 
 from sihd_ros.bags.reader import BagError
-from sihd_ros.bags.writer import atomic_output, OutputExistsError
+from sihd_ros.output import atomic_output, OutputExistsError
 from sihd_ros.replay.cli import default_output
 from sihd_ros.replay.methods import cell, LABELS, METHODS, QUANTITIES
 

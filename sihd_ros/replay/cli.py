@@ -12,7 +12,8 @@ from pathlib import Path
 import sys
 from typing import Optional, Sequence
 
-from sihd_ros.bags.selection import add_joint_options, GROUND_TRUTH
+from sihd_ros.messages.names import GROUND_TRUTH
+from sihd_ros.options import add_joint_options, add_topic_option
 from sihd_ros.replay.methods import LABELS, METHODS, REQUIRED
 
 #: ``sihd_ros.estimation.diop.EVALUATION_POINTS``, spelled out so that parsing
@@ -39,7 +40,7 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         help='bags replayed at once, in worker processes (default 1)')
     parser.add_argument('--params', type=Path, default=None,
                         help="parameter YAML of sihd_node (default: the paper's values)")
-    parser.add_argument('--topic', default='/joint_states', help='JointState topic')
+    add_topic_option(parser)
     parser.add_argument('--out', type=Path, default=None,
                         help='output directory (default: <bag name>_sihd/ beside the bag; '
                         'for several bags, the folder holding one output folder per bag)')
@@ -71,9 +72,11 @@ def run(args: argparse.Namespace) -> Path:
     """Replay ``args.bag`` and write every output; returns the output directory."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from sihd_ros.bags.selection import read_joint_states, setting_overrides
-    from sihd_ros.bags.writer import atomic_output, bag_writer
+    from sihd_ros.bags.selection import read_joint_states
+    from sihd_ros.bags.writer import bag_writer
     from sihd_ros.estimator import WinchEstimator
+    from sihd_ros.options import setting_overrides
+    from sihd_ros.output import atomic_output
     from sihd_ros.progress import progress_bar
     from sihd_ros.replay.pipeline import replay, ReplayOptions
     from sihd_ros.replay.report import build_report, markdown, table_1

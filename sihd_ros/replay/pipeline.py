@@ -14,23 +14,22 @@ from typing import Callable, Optional, TextIO
 
 import numpy as np
 
-from sihd_ros.bags.codec import estimate_layouts
 from sihd_ros.bags.mcap_writer import MessageBlock
 from sihd_ros.bags.reader import GroundTruth, JointStates
-from sihd_ros.bags.writer import TYPESTORE, write_interleaved
+from sihd_ros.bags.writer import write_interleaved
 from sihd_ros.estimation import backward_difference, diop, Estimate
 from sihd_ros.estimation.diop import diop_resampled, window_offset
 from sihd_ros.estimator import Filter, FILTER_METHODS, WinchEstimator
+from sihd_ros.messages.cdr import estimate_layouts
+from sihd_ros.messages.names import BACKWARD_DIFFERENCE_ESTIMATES as BD_ESTIMATES
+from sihd_ros.messages.names import DIOP_ESTIMATES, NODE_ESTIMATES, NODE_STATES
+from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.replay.methods import METHODS, QUANTITIES, REQUIRED
 from sihd_ros.replay.windows import (advancing_clock, diop_window, row_times_ns, Sampling,
                                      sigma_window)
 from sihd_ros.report_warnings import ReportWarning
 from sihd_ros.settings import EstimatorConfig
 
-NODE_STATES = '/sihd_node/joint_states'
-NODE_ESTIMATES = '/sihd_node/joint_estimates'
-DIOP_ESTIMATES = '/diop/joint_estimates'
-BD_ESTIMATES = '/backward_difference/joint_estimates'
 #: Rows a block: the estimates and output records of three blocks are in memory at once.
 BLOCK_ROWS = 30_000
 #: Bytes of output messages encoded at a time (fits in a core's L2 cache).

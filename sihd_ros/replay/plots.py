@@ -9,7 +9,8 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402 - the backend must be chosen first
 
-from sihd_ros.replay.pipeline import NODE_ESTIMATES, ReplayData  # noqa: E402
+from sihd_ros.messages.names import NODE_ESTIMATES  # noqa: E402
+from sihd_ros.replay.pipeline import ReplayData  # noqa: E402
 
 COLOURS = {'sihd2': 'tab:blue', 'diop': 'tab:orange', 'backward_difference': 'tab:gray',
            'kalman': 'tab:green'}

@@ -10,8 +10,9 @@ import numpy as np
 from sihd_ros.bags.reader import JointStates
 from sihd_ros.estimation import timing
 from sihd_ros.estimation.domains import inside_shares, MIN_INSIDE_SHARE
+from sihd_ros.messages.names import NODE_ESTIMATES, NODE_STATES
 from sihd_ros.replay.methods import cell, json_number, LABELS, QUANTITIES, UNITS
-from sihd_ros.replay.pipeline import NODE_ESTIMATES, NODE_STATES, ReplayData, ReplayOptions
+from sihd_ros.replay.pipeline import ReplayData, ReplayOptions
 from sihd_ros.replay.windows import row_times_ns, stamp_span
 from sihd_ros.report_warnings import (DEGENERATE_PROJECTOR, DIOP_NOT_COVERED, LAG_UNDEFINED,
                                       markdown_lines, ReportWarning, SIGMA_WINDOW_MOVED,

@@ -14,20 +14,18 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from sihd_ros.bags.selection import GROUND_TRUTH
+from sihd_ros.messages.names import (GROUND_TRUTH, JOINT_STATE, JOINT_STATES, JOINT_TRAJECTORY,
+                                     PLATFORM_POSE, POSE_STAMPED)
 from sihd_ros.sim.measurement import Measurement
 from sihd_ros.sim.recording import JOINT_NAMES, Recording, simulate
 from sihd_ros.sim.scenarios import SCENARIOS
 
-JOINT_STATES = '/joint_states'
-PLATFORM_POSE = '/craft/platform_pose'
-
 
 def pose_messages(recording: Recording, every: int) -> tuple[np.ndarray, list[bytes]]:
     """Serialise geometry_msgs/PoseStamped for every ``every``-th sample."""
-    from sihd_ros.bags.writer import TYPESTORE
+    from sihd_ros.messages.typestore import TYPESTORE
     types = TYPESTORE.types
-    pose_type, header_type = types['geometry_msgs/msg/PoseStamped'], types['std_msgs/msg/Header']
+    pose_type, header_type = types[POSE_STAMPED], types['std_msgs/msg/Header']
     index = np.arange(0, recording.stamps_ns.size, every)
     messages = []
     for k in index:
@@ -60,8 +58,8 @@ def write_recording(recording: Recording, path: Path, sample_period: float,
     Ground truth and pose are published on the stamps of every n-th encoder
     sample, n set by their rates.
     """
-    from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout
-    from sihd_ros.bags.writer import bag_writer, TYPESTORE, write_interleaved
+    from sihd_ros.bags.writer import bag_writer, write_interleaved
+    from sihd_ros.messages.cdr import joint_state_layout, joint_trajectory_layout
     reported = () if recording.encoder_velocity is None else (recording.encoder_velocity,)
     n = len(JOINT_NAMES)
     states = joint_state_layout(JOINT_NAMES, (n, n if reported else 0, 0))
@@ -69,21 +67,18 @@ def write_recording(recording: Recording, path: Path, sample_period: float,
     kept = slice(None, None, decimation(truth_rate, sample_period))
     with bag_writer(path) as writer:
         streams = [
-            (writer.add_connection(JOINT_STATES, 'sensor_msgs/msg/JointState',
-                                   typestore=TYPESTORE),
+            (writer.add_connection(JOINT_STATES, JOINT_STATE),
              recording.stamps_ns, states.encode(recording.stamps_ns, recording.encoder,
                                                 *reported)),
-            (writer.add_connection(GROUND_TRUTH, 'trajectory_msgs/msg/JointTrajectory',
-                                   typestore=TYPESTORE),
+            (writer.add_connection(GROUND_TRUTH, JOINT_TRAJECTORY),
              recording.stamps_ns[kept], truth.encode(
                  recording.stamps_ns[kept], recording.position[kept],
                  recording.velocity[kept], recording.acceleration[kept])),
         ]
         if pose_rate > 0:
             stamps, messages = pose_messages(recording, decimation(pose_rate, sample_period))
-            streams.append((writer.add_connection(
-                PLATFORM_POSE, 'geometry_msgs/msg/PoseStamped', typestore=TYPESTORE),
-                stamps, messages))
+            streams.append((writer.add_connection(PLATFORM_POSE, POSE_STAMPED), stamps,
+                            messages))
         return write_interleaved(writer, streams)
 
 
@@ -120,7 +115,7 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run ``sihd_sim``; returns the exit code."""
     args = parse_args(argv)
-    from sihd_ros.bags.writer import atomic_output, OutputExistsError
+    from sihd_ros.output import atomic_output, OutputExistsError
     try:
         if args.pose_rate < 0:
             raise ValueError(f'--pose-rate = {args.pose_rate} must be >= 0')

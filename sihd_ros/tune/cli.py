@@ -12,7 +12,7 @@ import tempfile
 from typing import Optional, Sequence, TYPE_CHECKING
 
 # Light imports only: ``--help`` and the argument checks load no numpy, numba or rosbags.
-from sihd_ros.bags.selection import add_joint_options, setting_overrides
+from sihd_ros.options import add_joint_options, add_topic_option, setting_overrides
 from sihd_ros.replay.methods import QUANTITIES
 from sihd_ros.tune.choices import ALL, REFERENCES
 
@@ -42,7 +42,7 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     parser.add_argument('--params', type=Path, default=None,
                         help='base parameter YAML (joints, gear ratio, values not tuned; '
                         'default: the paper eq. 32)')
-    parser.add_argument('--topic', default='/joint_states', help='JointState topic')
+    add_topic_option(parser)
     add_joint_options(parser)
     parser.add_argument('--reference', choices=REFERENCES, default='auto',
                         help='truth (/craft/ground_truth), measured (JointState velocity), '
@@ -144,13 +144,13 @@ def _quantities(args: argparse.Namespace, recordings) -> tuple[str, ...]:
 
 def run(args: argparse.Namespace) -> Path:
     """Tune and write every output; returns the output directory."""
-    from sihd_ros.bags.writer import atomic_output
+    import numpy as np
     from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
+    from sihd_ros.output import atomic_output
     from sihd_ros.progress import progress_bar
     from sihd_ros.report_warnings import print_warnings
     from sihd_ros.settings import load_config
     from sihd_ros.tune import search
-    import numpy as np
 
     from sihd_ros.tune.data import part, prepare
     from sihd_ros.tune.decision import decide
@@ -295,7 +295,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run ``sihd_tune``; returns the exit code."""
     args = parse_args(argv)
     from sihd_ros.bags.reader import BagError
-    from sihd_ros.bags.writer import OutputExistsError
+    from sihd_ros.output import OutputExistsError
     try:
         run(args)
     except ImportError as error:

@@ -54,12 +54,13 @@ from scipy.ndimage import uniform_filter1d
 from sihd_ros.analysis.smoother import smooth
 from sihd_ros.analysis.transients import find_steps
 from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
-from sihd_ros.bags.selection import GROUND_TRUTH, read_joint_states
+from sihd_ros.bags.selection import read_joint_states
 from sihd_ros.estimation import backward_difference, diop, Estimate
 from sihd_ros.estimation.compiled import jit
 from sihd_ros.estimation.diop import diop_resampled
 from sihd_ros.estimation.noise import angle_noise, AngleNoise, without_repeats
 from sihd_ros.estimator import WinchEstimator
+from sihd_ros.messages.names import GROUND_TRUTH
 from sihd_ros.replay.methods import QUANTITIES
 from sihd_ros.replay.pipeline import fill_gaps, ReplayOptions
 from sihd_ros.replay.windows import advancing_clock, diop_window, row_times_ns, Sampling

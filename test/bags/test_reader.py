@@ -11,7 +11,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 
 from sihd_ros.bags.reader import BagError, read_bag
-from sihd_ros.bags.writer import TYPESTORE
+from sihd_ros.messages.typestore import TYPESTORE
 
 NAMES = [f'winch_{i}' for i in range(1, 4)]
 T = TYPESTORE.types

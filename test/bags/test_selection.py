@@ -7,10 +7,11 @@ import argparse
 import numpy as np
 from rosbags.rosbag2 import Writer
 
-from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout
-from sihd_ros.bags.selection import (add_joint_options, GROUND_TRUTH, read_joint_states,
-                                     setting_overrides)
-from sihd_ros.bags.writer import TYPESTORE
+from sihd_ros.bags.selection import read_joint_states
+from sihd_ros.messages.cdr import joint_state_layout, joint_trajectory_layout
+from sihd_ros.messages.names import GROUND_TRUTH
+from sihd_ros.messages.typestore import TYPESTORE
+from sihd_ros.options import add_joint_options, setting_overrides
 from sihd_ros.settings import load_config
 
 

@@ -13,9 +13,11 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader as Rosbag2Reader
 
-from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout
 from sihd_ros.bags.mcap_writer import McapWriter, MessageBlock
-from sihd_ros.bags.writer import atomic_output, bag_writer, TYPESTORE, write_interleaved
+from sihd_ros.bags.writer import bag_writer, write_interleaved
+from sihd_ros.messages.cdr import joint_state_layout, joint_trajectory_layout
+from sihd_ros.messages.typestore import TYPESTORE
+from sihd_ros.output import atomic_output
 import yaml
 
 NAMES = ('winch_1', 'winch_2', 'winch_3')

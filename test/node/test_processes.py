@@ -101,7 +101,7 @@ def test_separate_processes_at_1khz_deliver_999_per_mille(recorder, bag_factory,
 def replayed_node_topic(out: Path) -> dict[int, tuple[list[str], np.ndarray]]:
     """``/sihd_node/joint_estimates`` of a replay's output bag by stamp, read with rosbags."""
     from rosbags.highlevel import AnyReader
-    from sihd_ros.bags.writer import TYPESTORE
+    from sihd_ros.messages.typestore import TYPESTORE
     topic = {}
     with AnyReader([out / 'estimates'], default_typestore=TYPESTORE) as reader:
         connections = [c for c in reader.connections if c.topic == '/sihd_node/joint_estimates']

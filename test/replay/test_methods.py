@@ -8,8 +8,8 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 from sihd_ros.bags.reader import read_bag
-from sihd_ros.bags.writer import TYPESTORE
 from sihd_ros.estimation.kalman import kalman, KalmanParams
+from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.replay.cli import main
 
 NAMES = [f'winch_{i}' for i in range(1, 9)]

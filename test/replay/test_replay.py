@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from sihd_ros.bags.writer import TYPESTORE
 from sihd_ros.estimation import cascade, CascadeParams
+from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.replay.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -24,8 +24,9 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout, RawMessages
-from sihd_ros.bags.writer import TYPESTORE
+from sihd_ros.messages.cdr import joint_state_layout, joint_trajectory_layout, RawMessages
+from sihd_ros.messages.names import GROUND_TRUTH, JOINT_STATES
+from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.sim import cli
 from sihd_ros.sim.model import Craft
 from sihd_ros.sim.recording import JOINT_NAMES, simulate
@@ -38,8 +39,8 @@ BUNDLED = ROOT / 'bags' / 'craft_sim'
 FLOAT_TOLERANCE = 1e-11
 #: The fixed layouts the simulator writes (names, frame id and lengths are their constant
 #: bytes, matched exactly).
-LAYOUTS = {cli.JOINT_STATES: joint_state_layout(JOINT_NAMES),
-           cli.GROUND_TRUTH: joint_trajectory_layout(JOINT_NAMES)}
+LAYOUTS = {JOINT_STATES: joint_state_layout(JOINT_NAMES),
+           GROUND_TRUTH: joint_trajectory_layout(JOINT_NAMES)}
 
 
 @dataclass
@@ -132,7 +133,7 @@ def remake(out: Path) -> Path:
 def test_bundled_bag_is_regenerated(tmp_path, bundled) -> None:
     fresh = read_topics(remake(tmp_path / 'craft_sim'))
     assert differences(fresh, bundled) == []
-    assert len(fresh[cli.JOINT_STATES].stamps) == 90001
+    assert len(fresh[JOINT_STATES].stamps) == 90001
     assert sum(p.stat().st_size for p in BUNDLED.iterdir()) <= 10 * 2 ** 20
 
 
@@ -143,5 +144,5 @@ def test_a_perturbed_simulator_fails_the_comparison(tmp_path, bundled, monkeypat
     found = differences(read_topics(remake(tmp_path / 'perturbed')), bundled)
     where = {f.split(':')[0] for f in found}
     # The encoders round to counts: only the few angles near a count boundary change.
-    assert where - {f'{cli.JOINT_STATES}.position'} == {
-        f'{cli.GROUND_TRUTH}.{field}' for field in ('position', 'velocity', 'acceleration')}
+    assert where - {f'{JOINT_STATES}.position'} == {
+        f'{GROUND_TRUTH}.{field}' for field in ('position', 'velocity', 'acceleration')}

@@ -10,7 +10,7 @@ from mcap.reader import make_reader
 import pytest
 from rosbags.highlevel import AnyReader
 
-from sihd_ros.bags.writer import TYPESTORE
+from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.sim.cli import main
 
 

@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from sihd_ros.bags.codec import joint_state_layout
-from sihd_ros.bags.writer import bag_writer, TYPESTORE, write_interleaved
+from sihd_ros.bags.writer import bag_writer, write_interleaved
 from sihd_ros.estimation import backward_difference, cascade, CascadeParams
 from sihd_ros.estimation.kalman import KalmanParams
+from sihd_ros.messages.cdr import joint_state_layout
+from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.settings import load_config, load_parameters
 from sihd_ros.tune.cli import main
 from sihd_ros.tune.data import prepare

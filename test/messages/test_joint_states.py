@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sihd_ros.bags.codec import RawMessages
-from sihd_ros.bags.joint_states import JointStateDecoder
-from sihd_ros.bags.writer import TYPESTORE
+from sihd_ros.messages.cdr import RawMessages
+from sihd_ros.messages.joint_states import JointStateDecoder
+from sihd_ros.messages.typestore import TYPESTORE
 
 NAMES = ['a', 'b', 'c']
 

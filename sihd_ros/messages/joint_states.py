@@ -15,10 +15,10 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from sihd_ros.bags.codec import joint_state_layout, Layout, RawMessages
 from sihd_ros.estimator import map_joints, NO_CONFIGURED_JOINT, NON_FINITE, UNDECODABLE
+from sihd_ros.messages.cdr import joint_state_layout, Layout, RawMessages
+from sihd_ros.messages.names import JOINT_STATE
 
-JOINT_STATE = 'sensor_msgs/msg/JointState'
 #: Distinct layouts learned before the rest is decoded one by one.
 MAX_LAYOUTS = 8
 

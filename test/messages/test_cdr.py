@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sihd_ros.bags.codec import joint_state_layout, joint_trajectory_layout
-from sihd_ros.bags.writer import TYPESTORE
+from sihd_ros.messages.cdr import joint_state_layout, joint_trajectory_layout
+from sihd_ros.messages.typestore import TYPESTORE
 
 T = TYPESTORE.types
 

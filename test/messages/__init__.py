@@ -1,0 +1,1 @@
+"""Tests of sihd_ros.messages."""
