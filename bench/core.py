@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from sihd_ros.estimation import Cascade, CascadeParams, diop
+from sihd_ros.estimation import Cascade, CascadeParams, diop_uniform
 from sihd_ros.estimation.reference import cascade_reference, diop_reference
 
 H = 1e-3
@@ -61,8 +61,8 @@ def main() -> None:
     print(f'Cascade.step, 8 joints: median {np.median(step_times) * 1e6:.1f} us, '
           f'p99 {np.percentile(step_times, 99) * 1e6:.1f} us (target median <= 20)')
 
-    diop(y[:5000], H)
-    diop_time = best_of(lambda: diop(y, H, window=2000, degree=4))
+    diop_uniform(y[:5000], H)
+    diop_time = best_of(lambda: diop_uniform(y, H, window=2000, degree=4))
     per_million = diop_time / (y.size / 1e6)
     indices = np.linspace(1000, y.shape[0] - 1001, 200).astype(int)
     start = time.perf_counter()

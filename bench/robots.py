@@ -17,7 +17,7 @@ import tempfile
 from bench.core import best_of, signal
 import numpy as np
 
-from sihd_ros.estimation import diop
+from sihd_ros.estimation import diop_uniform
 from sihd_ros.estimation.diop import diop_resampled
 from sihd_ros.replay.cli import main as replay
 from sihd_ros.sim.cli import write_recording
@@ -64,7 +64,7 @@ def diop_cost() -> None:
     y = signal(600_000, 8)
     rng = np.random.default_rng(1)
     seconds = np.cumsum(H * (1 + rng.uniform(-0.3, 0.3, y.shape[0])))
-    uniform = best_of(lambda: diop(y, H, window=2000, degree=4))
+    uniform = best_of(lambda: diop_uniform(y, H, window=2000, degree=4))
     uneven = best_of(lambda: diop_resampled(seconds, y, H, window=2000, degree=4))
     per_million = 1e6 / y.size
     print(f'diop w=2000 N=4 on ±30 % jittered steps (resampled): {uneven * per_million:.3f} s '

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sihd_ros.estimation import Cascade, timing
-from sihd_ros.estimation.kalman import kalman, KalmanFilter, KalmanParams
+from sihd_ros.estimation.kalman import batch_kalman, KalmanFilter, KalmanParams
 from sihd_ros.estimator import map_joints, Restart, WinchEstimator
 from sihd_ros.settings import EstimatorConfig, ESTIMATORS
 
@@ -174,7 +174,7 @@ def restless(n: int = 600, joints: int = 2, seed: int = 3) -> tuple[np.ndarray, 
 
 
 def test_kalman_estimator_is_the_batch_filter_over_the_node_samples() -> None:
-    """The node's compiled path (kalman_samples) equals kalman() on the samples it took."""
+    """The node's compiled path (kalman_samples) equals batch_kalman() on the samples it took."""
     stamps, angles = restless()
     params = KalmanParams(jerk_density=40.0, angle_variance=3e-8)
     node = WinchEstimator(EstimatorConfig.from_values({
@@ -186,7 +186,7 @@ def test_kalman_estimator_is_the_batch_filter_over_the_node_samples() -> None:
     # The samples, steps and resets as the SIHD-2 estimator classifies them.
     sihd2 = WinchEstimator(EstimatorConfig.from_values({'joint_names': ['a', 'b']}))
     seen = sihd2.process(stamps, angles)
-    want = kalman(seen.angles, seen.steps, params, seen.reset)
+    want = batch_kalman(seen.angles, seen.steps, params, seen.reset)
     for name in ('position', 'velocity', 'acceleration'):
         np.testing.assert_array_equal(np.r_[getattr(got, name), getattr(rest, name)],
                                       getattr(want, name))

@@ -1,6 +1,6 @@
 """ROS-free estimation core of sihd_ros.
 
-The SIHD-2 cascade (streaming :class:`Cascade` and batch :func:`cascade`,
+The SIHD-2 cascade (streaming :class:`Cascade` and batch :func:`batch_cascade`,
 bit-identical), the Diop et al. observer and backward difference.
 
 Names are imported on first use (PEP 562): the live node needs the cascade
@@ -10,24 +10,29 @@ only, and ``sihd_node --help`` needs the parameter table without numba.
 from __future__ import annotations
 
 from importlib import import_module
-import sys
-import types
-from typing import Any
+from typing import Any, TYPE_CHECKING
+
+if TYPE_CHECKING:  # the names as the type checker sees them; imported on first use
+    from sihd_ros.estimation.backward import backward_difference
+    from sihd_ros.estimation.cascade import batch_cascade, Cascade, Estimate
+    from sihd_ros.estimation.diop import diop_taps, diop_uniform
+    from sihd_ros.estimation.params import CascadeParams, PAPER_NAMES, StageParams
+
+__all__ = ['backward_difference', 'batch_cascade', 'Cascade', 'CascadeParams', 'diop_taps',
+           'diop_uniform', 'Estimate', 'PAPER_NAMES', 'StageParams']
 
 #: Public name -> module of this package that defines it.
 _MODULE_OF = {
     'backward_difference': 'backward',
+    'batch_cascade': 'cascade',
     'Cascade': 'cascade',
-    'cascade': 'cascade',
     'Estimate': 'cascade',
-    'diop': 'diop',
     'diop_taps': 'diop',
+    'diop_uniform': 'diop',
     'CascadeParams': 'params',
     'PAPER_NAMES': 'params',
     'StageParams': 'params',
 }
-
-__all__ = sorted(_MODULE_OF)
 
 
 def __getattr__(name: str) -> Any:
@@ -43,20 +48,3 @@ def __getattr__(name: str) -> Any:
 def __dir__() -> list[str]:
     """List the public names with the module's own."""
     return sorted(set(globals()) | set(__all__))
-
-
-class _Package(types.ModuleType):
-    """This package, whose functions ``cascade`` and ``diop`` share their module's name.
-
-    The import system binds every loaded submodule as an attribute of its
-    package; for these two names the attribute is the function, as it was
-    when this package imported everything eagerly.
-    """
-
-    def __setattr__(self, name: str, value: Any) -> None:
-        if isinstance(value, types.ModuleType) and name in _MODULE_OF:
-            return
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package

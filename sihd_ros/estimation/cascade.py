@@ -216,8 +216,8 @@ class Cascade:
         return Estimate(out[0, 0], out[1, 0], out[2, 0])
 
 
-def cascade(y: ArrayLike, h: ArrayLike, params: Optional[CascadeParams] = None
-            ) -> Estimate:
+def batch_cascade(y: ArrayLike, h: ArrayLike, params: Optional[CascadeParams] = None
+                  ) -> Estimate:
     """Run the SIHD-2 cascade over whole signals (batch form of :class:`Cascade`).
 
     Args:

@@ -63,8 +63,8 @@ def diop_taps(window: int, degree: int, h: float, at: str = 'center') -> np.ndar
     return taps
 
 
-def diop(y: ArrayLike, h: float, window: int = 2000, degree: int = 4,
-         at: str = 'center') -> Estimate:
+def diop_uniform(y: ArrayLike, h: float, window: int = 2000, degree: int = 4,
+                 at: str = 'center') -> Estimate:
     """Estimate angle, velocity and acceleration with the Diop et al. observer.
 
     Args:
@@ -148,7 +148,7 @@ def diop_resampled(seconds: np.ndarray, y: ArrayLike, step: float, window: int =
         return Estimate(
             *(np.full(samples.shape, np.nan) for _ in range(3)))
     resampled = np.column_stack([np.interp(grid, times, c) for c in columns.T])
-    on_grid = diop(resampled, step, window, degree, at)
+    on_grid = diop_uniform(resampled, step, window, degree, at)
     out = []
     for values in (on_grid.position, on_grid.velocity, on_grid.acceleration):
         back = np.column_stack([np.interp(times, grid, v, left=np.nan, right=np.nan)

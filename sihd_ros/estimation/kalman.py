@@ -12,7 +12,7 @@ noise variance ``r`` (rad²). With a step ``h`` since the previous sample
 
 The node runs it with ``estimator: kalman``; the tuner and the replay compare
 it with SIHD-2. Like :class:`~sihd_ros.estimation.cascade.Cascade`, the
-streaming :class:`KalmanFilter`, the batch :func:`kalman` and the node's
+streaming :class:`KalmanFilter`, the batch :func:`batch_kalman` and the node's
 one-message path (:func:`~sihd_ros.estimation.sample.kalman_samples`) share
 one compiled kernel and give bit-identical results.
 """
@@ -30,7 +30,7 @@ from sihd_ros.estimation.kalman_params import KalmanParams
 from sihd_ros.estimation.kernel import skip_sample
 from sihd_ros.estimation.noise import AngleNoise
 
-__all__ = ['angle_variance', 'kalman', 'KalmanFilter', 'KalmanParams', 'run_kalman']
+__all__ = ['angle_variance', 'batch_kalman', 'KalmanFilter', 'KalmanParams', 'run_kalman']
 
 #: Per-joint state layout: x (3) then the upper triangle of P (p00 p01 p02 p11 p12 p22).
 STATE_SIZE = 9
@@ -174,8 +174,8 @@ class KalmanFilter:
         return estimate.rows(0)
 
 
-def kalman(y: ArrayLike, h: ArrayLike, params: KalmanParams,
-           reset: Optional[np.ndarray] = None) -> Estimate:
+def batch_kalman(y: ArrayLike, h: ArrayLike, params: KalmanParams,
+                 reset: Optional[np.ndarray] = None) -> Estimate:
     """Filter whole signals (batch form of :class:`KalmanFilter`).
 
     Args:

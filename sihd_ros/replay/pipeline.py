@@ -17,7 +17,7 @@ import numpy as np
 from sihd_ros.bags.mcap_writer import MessageBlock
 from sihd_ros.bags.reader import GroundTruth, JointStates
 from sihd_ros.bags.writer import write_interleaved
-from sihd_ros.estimation import backward_difference, diop, Estimate
+from sihd_ros.estimation import backward_difference, diop_uniform, Estimate
 from sihd_ros.estimation.diop import diop_resampled, window_offset
 from sihd_ros.estimator import Filter, FILTER_METHODS, WinchEstimator
 from sihd_ros.messages.cdr import estimate_layouts
@@ -228,7 +228,7 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
             high = int(np.searchsorted(clock, clock[stop - 1] + reach, 'right'))
         filled = fill_gaps(states.motor_angles[low:high] / config.gear_ratio)
         if sampling.uniform:
-            return beside.submit(diop, filled, diop_step, window, options.diop_degree,
+            return beside.submit(diop_uniform, filled, diop_step, window, options.diop_degree,
                                  options.diop_at), filled, low
         return beside.submit(_diop_uneven, seconds[low:high], filled, increasing[low:high],
                              diop_step, window, options), filled, low

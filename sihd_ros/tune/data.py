@@ -55,7 +55,7 @@ from sihd_ros.analysis.smoother import smooth
 from sihd_ros.analysis.transients import find_steps
 from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
 from sihd_ros.bags.selection import read_joint_states
-from sihd_ros.estimation import backward_difference, diop, Estimate
+from sihd_ros.estimation import backward_difference, diop_uniform, Estimate
 from sihd_ros.estimation.compiled import jit
 from sihd_ros.estimation.diop import diop_resampled
 from sihd_ros.estimation.noise import angle_noise, AngleNoise, without_repeats
@@ -248,7 +248,7 @@ def _reference_values(kind: str, states: JointStates, truth: Optional[GroundTrut
         centred = diop_resampled(seconds[rows], filled[rows], sampling.median, window,
                                  DIOP_DEGREE, 'center')
     else:
-        centred = diop(filled, sampling.median, window, DIOP_DEGREE, 'center')
+        centred = diop_uniform(filled, sampling.median, window, DIOP_DEGREE, 'center')
     return _Values(rows, {'velocity': centred.velocity, 'acceleration': centred.acceleration},
                    {}, {key: value[rows] for key, value in smoothed.items()})
 

@@ -20,7 +20,7 @@ from sihd_ros.analysis.transients import Transient, transients
 from sihd_ros.estimation import Cascade, CascadeParams, Estimate
 from sihd_ros.estimation.domains import inside_shares
 from sihd_ros.estimation.kalman import angle_variance as kalman_angle_variance
-from sihd_ros.estimation.kalman import kalman, KalmanParams
+from sihd_ros.estimation.kalman import batch_kalman, KalmanParams
 from sihd_ros.replay.methods import QUANTITIES
 from sihd_ros.replay.report import estimate_lag, lag_caveat, REST_SPEED
 from sihd_ros.tune.data import error_sums, noise_of, Recording
@@ -60,7 +60,7 @@ def run_method(recording: Recording, params: Params
         The estimate, and for SIHD-2 the (J, 2) inside-domain shares (else None).
     """
     if isinstance(params, KalmanParams):
-        return kalman(recording.angles, recording.steps, params, recording.reset), None
+        return batch_kalman(recording.angles, recording.steps, params, recording.reset), None
     cascade = Cascade(params, len(recording.joint_names))
     estimate = cascade.run(recording.angles, recording.steps, recording.reset)
     return estimate, inside_shares(cascade.inside_count, recording.stepped)

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from sihd_ros.estimation import (backward_difference, Cascade, cascade,
+from sihd_ros.estimation import (backward_difference, batch_cascade, Cascade,
                                  CascadeParams, StageParams)
 from sihd_ros.estimation.compiled import jit_enabled
 from sihd_ros.estimation.kernel import sihd2_step
@@ -48,7 +48,7 @@ def test_kernel_matches_reference(seed: int) -> None:
     params = CascadeParams.paper() if seed == 0 else random_params(rng)
     y = motion_signal(rng)
     h = H * (1 + 0.2 * rng.uniform(-1, 1, y.size)) if seed % 2 else H
-    fast = cascade(y, h, params)
+    fast = batch_cascade(y, h, params)
     slow = cascade_reference(y, h, params)
     for got, want in zip((fast.position, fast.velocity, fast.acceleration), slow):
         assert np.all(np.isfinite(got))
@@ -60,7 +60,7 @@ def test_streaming_equals_batch_bit_for_bit() -> None:
     rng = np.random.default_rng(1)
     y = np.stack([motion_signal(rng, 3000) for _ in range(8)], axis=1)
     y[100, 3] = np.nan
-    batch = cascade(y, H)
+    batch = batch_cascade(y, H)
     stream = Cascade(CascadeParams.paper(), 8, H)
     rows = [stream.step(row) for row in y]
     for name in ('position', 'velocity', 'acceleration'):
@@ -71,7 +71,7 @@ def test_streaming_equals_batch_bit_for_bit() -> None:
 def test_blocks_continue_the_state() -> None:
     rng = np.random.default_rng(2)
     y = np.stack([motion_signal(rng, 2000) for _ in range(3)], axis=1)
-    whole = cascade(y, H)
+    whole = batch_cascade(y, H)
     blocks = Cascade(CascadeParams.paper(), 3, H)
     parts = [blocks.run(y[:700]), blocks.run(y[700:701]), blocks.run(y[701:])]
     np.testing.assert_array_equal(
@@ -101,7 +101,7 @@ def test_second_domain_correction_is_one_minus_theta_times_error_over_h() -> Non
 def test_zero_error_gives_zero_corrections() -> None:
     z1, z2, inside = sihd2_step(2.0, 2.0, 0.5, H, 0.95, 1.0, 210.0, 210.0, 0.9, 0.9)
     assert (z1, z2, inside) == (2.0 + H * 0.5, 0.5, True)
-    flat = cascade(np.full(500, 7.0), H)
+    flat = batch_cascade(np.full(500, 7.0), H)
     np.testing.assert_array_equal(flat.position, 7.0)
     np.testing.assert_array_equal(flat.velocity, 0.0)
     np.testing.assert_array_equal(flat.acceleration, 0.0)
@@ -109,7 +109,7 @@ def test_zero_error_gives_zero_corrections() -> None:
 
 def test_ramp_gives_its_slope_and_zero_acceleration() -> None:
     t = np.arange(50000) * H
-    est = cascade(100.0 + 1.7 * t, H)
+    est = batch_cascade(100.0 + 1.7 * t, H)
     settled = slice(40000, None)
     np.testing.assert_allclose(est.velocity[settled], 1.7, rtol=1e-6)
     np.testing.assert_allclose(est.acceleration[settled], 0.0, atol=1e-5)
@@ -117,7 +117,7 @@ def test_ramp_gives_its_slope_and_zero_acceleration() -> None:
 
 def test_parabola_gives_its_constant_acceleration() -> None:
     t = np.arange(30000) * H
-    est = cascade(-50.0 + 0.2 * t + 0.5 * 0.8 * t ** 2, H)
+    est = batch_cascade(-50.0 + 0.2 * t + 0.5 * 0.8 * t ** 2, H)
     settled = slice(25000, None)
     np.testing.assert_allclose(est.acceleration[settled], 0.8, rtol=1e-4)
 
@@ -125,7 +125,7 @@ def test_parabola_gives_its_constant_acceleration() -> None:
 def test_paper_parameters_filter_noise_like_table_1() -> None:
     rng = np.random.default_rng(3)
     y = 250.0 + 3e-4 * rng.standard_normal((40000, 2))
-    sihd = cascade(y, H)
+    sihd = batch_cascade(y, H)
     bd = backward_difference(y, H)
     window = slice(20000, None)
     for j in range(2):
@@ -164,9 +164,9 @@ def test_params_change_takes_effect_from_next_sample() -> None:
 
 def test_bad_steps_are_refused() -> None:
     with pytest.raises(ValueError, match='positive'):
-        cascade(np.zeros(10), np.r_[np.nan, np.ones(8) * H, 0.0])
+        batch_cascade(np.zeros(10), np.r_[np.nan, np.ones(8) * H, 0.0])
     with pytest.raises(ValueError, match='does not fit'):
-        cascade(np.zeros((10, 2)), np.ones(3))
+        batch_cascade(np.zeros((10, 2)), np.ones(3))
     estimator = Cascade(CascadeParams.paper(), 1)
     estimator.step([0.0], h=-1.0)  # first sample: h unused
     with pytest.raises(ValueError, match='positive'):
@@ -180,11 +180,11 @@ def test_interpreted_kernel_matches_compiled() -> None:
     rng = np.random.default_rng(4)
     y = np.stack([motion_signal(rng, 1500) for _ in range(2)], axis=1)
     code = ('import sys, numpy as np\n'
-            'from sihd_ros.estimation import cascade\n'
+            'from sihd_ros.estimation import batch_cascade\n'
             'from sihd_ros.estimation.compiled import jit_enabled\n'
             'assert not jit_enabled()\n'
             'y = np.load(sys.argv[1])\n'
-            'e = cascade(y, 1e-3)\n'
+            'e = batch_cascade(y, 1e-3)\n'
             'np.save(sys.argv[1], np.stack([e.position, e.velocity, e.acceleration]))\n')
     path = os.path.join(os.environ.get('TMPDIR', '/tmp'), f'sihd_nojit_{os.getpid()}.npy')
     np.save(path, y)
@@ -194,7 +194,7 @@ def test_interpreted_kernel_matches_compiled() -> None:
         interpreted = np.load(path)
     finally:
         os.remove(path)
-    compiled = cascade(y, H)
+    compiled = batch_cascade(y, H)
     for got, want in zip(interpreted, (compiled.position, compiled.velocity,
                                        compiled.acceleration)):
         assert relative_difference(got, want) <= 1e-12

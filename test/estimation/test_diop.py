@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sihd_ros.estimation import diop, diop_taps
+from sihd_ros.estimation import diop_taps, diop_uniform
 from sihd_ros.estimation.diop import diop_resampled
 from sihd_ros.estimation.reference import diop_reference
 
@@ -18,7 +18,7 @@ def test_exact_on_polynomials_with_offset(at: str, degree: int) -> None:
     t = np.arange(8001) * H
     coef = [500.0, 1.3, -0.7, 0.25, -0.04][:degree + 1]
     poly = np.polynomial.Polynomial(coef)
-    est = diop(poly(t), H, window=2000, degree=degree, at=at)
+    est = diop_uniform(poly(t), H, window=2000, degree=degree, at=at)
     lag = 2000 if at == 'end' else 1000
     valid = slice(lag, t.size - 2000 + lag)
     assert np.isnan(est.velocity[:lag]).all()
@@ -37,7 +37,7 @@ def test_equals_per_window_least_squares(at: str) -> None:
     t = np.arange(n) * H
     y = np.stack([300 + np.sin(2 * t) + 1e-3 * rng.standard_normal(n),
                   -120 + np.cumsum(rng.standard_normal(n)) * 1e-3], axis=1)
-    est = diop(y, H, window=2000, degree=4, at=at)
+    est = diop_uniform(y, H, window=2000, degree=4, at=at)
     lag = 2000 if at == 'end' else 1000
     for index in rng.integers(lag, n - 2000 + lag, 12):
         for j in range(2):
@@ -56,15 +56,15 @@ def test_taps_sum_to_one_and_zero_where_savgol_coeffs_fails() -> None:
 
 
 def test_short_signal_is_all_nan_and_bad_arguments_are_refused() -> None:
-    assert np.isnan(diop(np.zeros(100), H).velocity).all()
+    assert np.isnan(diop_uniform(np.zeros(100), H).velocity).all()
     with pytest.raises(ValueError, match='at'):
-        diop(np.zeros(5000), H, at='middle')
+        diop_uniform(np.zeros(5000), H, at='middle')
     with pytest.raises(ValueError, match='degree'):
-        diop(np.zeros(5000), H, window=10, degree=11)
+        diop_uniform(np.zeros(5000), H, window=10, degree=11)
     with pytest.raises(ValueError, match='window'):
-        diop(np.zeros(5000), H, window=0)
+        diop_uniform(np.zeros(5000), H, window=0)
     with pytest.raises(ValueError, match='h'):
-        diop(np.zeros(5000), -H)
+        diop_uniform(np.zeros(5000), -H)
 
 
 def uneven_times(kind: str) -> np.ndarray:
@@ -102,7 +102,7 @@ def test_resampled_equals_the_uniform_filter_on_uniform_samples() -> None:
     rng = np.random.default_rng(2)
     t = np.arange(5000) * H
     y = 50 + np.sin(3 * t) + 1e-3 * rng.standard_normal(t.size)
-    uniform = diop(y, H, 1000, 4)
+    uniform = diop_uniform(y, H, 1000, 4)
     resampled = diop_resampled(t, y, H, 1000, 4)
     np.testing.assert_allclose(resampled.velocity, uniform.velocity, rtol=1e-9, atol=1e-9)
     assert np.isnan(diop_resampled(t[:10], y[:10], H, 1000, 4).velocity).all()

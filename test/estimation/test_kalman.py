@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sihd_ros.estimation.kalman import kalman, KalmanFilter, KalmanParams
+from sihd_ros.estimation.kalman import batch_kalman, KalmanFilter, KalmanParams
 
 H = 1e-3
 
@@ -45,7 +45,7 @@ def test_matches_textbook_equations(seed: int) -> None:
                           angle_variance=10 ** rng.uniform(-9, -6))
     y = motion(rng)
     h = H * (1 + 0.3 * rng.uniform(-1, 1, y.size)) if seed % 2 else np.full(y.size, H)
-    fast = kalman(y, h, params)
+    fast = batch_kalman(y, h, params)
     want = textbook(y, h, params)
     for d, got in enumerate((fast.position, fast.velocity, fast.acceleration)):
         scale = np.max(np.abs(want[:, d]))
@@ -57,7 +57,7 @@ def test_streaming_equals_batch_bit_for_bit() -> None:
     y = np.stack([motion(rng, 1500) for _ in range(3)], axis=1)
     y[200, 1] = np.nan
     params = KalmanParams(jerk_density=1e3, angle_variance=4e-8)
-    batch = kalman(y, H, params)
+    batch = batch_kalman(y, H, params)
     stream = KalmanFilter(params, 3, H)
     rows = [stream.step(row) for row in y]
     for name in ('position', 'velocity', 'acceleration'):
@@ -68,7 +68,7 @@ def test_streaming_equals_batch_bit_for_bit() -> None:
 
 def test_tracks_a_ramp_exactly_once_converged() -> None:
     t = np.arange(20_000) * H
-    estimate = kalman(5.0 + 0.7 * t, H, KalmanParams(jerk_density=1e2, angle_variance=1e-8))
+    estimate = batch_kalman(5.0 + 0.7 * t, H, KalmanParams(jerk_density=1e2, angle_variance=1e-8))
     np.testing.assert_allclose(estimate.velocity[-100:], 0.7, rtol=1e-6)
     np.testing.assert_allclose(estimate.acceleration[-100:], 0.0, atol=1e-4)
 
@@ -77,7 +77,7 @@ def test_reset_restarts_from_the_sample() -> None:
     y = np.r_[np.linspace(0, 1, 500), np.full(500, 7.0)]
     reset = np.zeros((y.size, 1), dtype=bool)
     reset[500] = True
-    estimate = kalman(y[:, None], H, KalmanParams(), reset)
+    estimate = batch_kalman(y[:, None], H, KalmanParams(), reset)
     assert estimate.position[500, 0] == 7.0 and estimate.velocity[500, 0] == 0.0
 
 
@@ -97,7 +97,7 @@ def test_stream_in_random_blocks_equals_the_batch_function(seed: int) -> None:
     reset = rng.random((n, 4)) < 0.002
     params = KalmanParams(jerk_density=10 ** rng.uniform(-1, 4),
                           angle_variance=10 ** rng.uniform(-9, -7))
-    batch = kalman(y, h, params, reset)
+    batch = batch_kalman(y, h, params, reset)
     cuts = np.sort(rng.choice(np.arange(1, n), size=rng.integers(5, 40), replace=False))
     stream = KalmanFilter(params, 4)
     blocks = [stream.run(y[a:b], h[a:b], reset[a:b])

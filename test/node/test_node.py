@@ -16,8 +16,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from sihd_ros.estimation import cascade, CascadeParams
-from sihd_ros.estimation.kalman import kalman, KalmanParams
+from sihd_ros.estimation import batch_cascade, CascadeParams
+from sihd_ros.estimation.kalman import batch_kalman, KalmanParams
 from sihd_ros.live import EstimateRecorder, spin_until
 from sihd_ros.node import SihdNode
 from sihd_ros.settings import load_parameters, SETTINGS
@@ -90,7 +90,7 @@ def test_output_equals_offline_cascade_with_bad_input_mixed_in(graph) -> None:
     y[nan_sample] = np.nan
     h = np.full((n, 8), 1e-3)
     h[nan_sample[0] + 1, nan_sample[1]] = 2e-3
-    want = cascade(y, h, CascadeParams.paper())
+    want = batch_cascade(y, h, CascadeParams.paper())
     got = np.full((3, n, 8), np.nan)
     for stamp, _, names, values in recorder.messages:
         k = (stamp - START_NS) // H_NS
@@ -427,8 +427,8 @@ def test_switching_estimator_over_the_parameter_service(graph) -> None:
         assert names == NAMES
         got[:, (stamp - START_NS) // H_NS] = values
     y = motor / 8.0
-    before = cascade(y[:150], 1e-3, CascadeParams.paper())
-    after = kalman(y[150:], 1e-3, KalmanParams())  # from the first sample after the switch
+    before = batch_cascade(y[:150], 1e-3, CascadeParams.paper())
+    after = batch_kalman(y[150:], 1e-3, KalmanParams())  # from the first sample after the switch
     for i, name in enumerate(('position', 'velocity', 'acceleration')):
         np.testing.assert_array_equal(got[i, :150], getattr(before, name))
         np.testing.assert_array_equal(got[i, 150:], getattr(after, name))

@@ -8,7 +8,7 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 from sihd_ros.bags.reader import read_bag
-from sihd_ros.estimation.kalman import kalman, KalmanParams
+from sihd_ros.estimation.kalman import batch_kalman, KalmanParams
 from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.replay.cli import main
 
@@ -34,7 +34,7 @@ def test_an_old_kalman_baseline_section_still_loads_with_a_warning(paper_bag, tm
     states, truth = read_bag(paper_bag, '/joint_states', NAMES, '/craft/ground_truth')
     y = states.motor_angles / 8.0
     h = np.r_[1e-3, np.diff(states.stamps_ns) * 1e-9]
-    estimate = kalman(y, h, KalmanParams(jerk_density=2.5, angle_variance=7e-8))
+    estimate = batch_kalman(y, h, KalmanParams(jerk_density=2.5, angle_variance=7e-8))
     rows = np.searchsorted(states.stamps_ns, truth.stamps_ns)
     want = np.sqrt(np.mean((estimate.velocity[rows] - truth.velocity) ** 2, axis=0))
     got = [report['joints'][n]['ground_truth_rmse']['velocity']['kalman'] for n in NAMES]
@@ -80,7 +80,7 @@ def test_estimator_kalman_puts_the_kalman_filter_on_the_node_topics(
     states, truth = read_bag(paper_bag, '/joint_states', NAMES, '/craft/ground_truth')
     y = states.motor_angles / 8.0
     h = np.r_[1e-3, np.diff(states.stamps_ns) * 1e-9]
-    want = kalman(y, h, KalmanParams(jerk_density=3.0, angle_variance=5e-8))
+    want = batch_kalman(y, h, KalmanParams(jerk_density=3.0, angle_variance=5e-8))
     got = node_topic(out)
     np.testing.assert_array_equal(got[:, 0], want.position)
     np.testing.assert_array_equal(got[:, 1], want.velocity)

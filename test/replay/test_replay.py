@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from sihd_ros.estimation import cascade, CascadeParams
+from sihd_ros.estimation import batch_cascade, CascadeParams
 from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.replay.cli import main
 
@@ -44,7 +44,7 @@ def replayed(paper_bag, tmp_path_factory):
 def test_estimates_bag_equals_offline_cascade(replayed) -> None:
     out, y, stamps, inputs = replayed
     h = np.r_[1e-3, np.diff(stamps) * 1e-9]
-    want = cascade(y, h, CascadeParams.paper())
+    want = batch_cascade(y, h, CascadeParams.paper())
     estimates = read_topic(out / 'estimates', '/sihd_node/joint_estimates')
     states = read_topic(out / 'estimates', '/sihd_node/joint_states')
     assert [stamp(m) for _, m in estimates] == stamps.tolist()
@@ -84,7 +84,7 @@ def test_report_numbers_match_independent_computations(replayed, paper_bag) -> N
     bd_velocity = np.r_[np.nan * np.ones((1, 8)), np.diff(y, axis=0) / h[:, None]]
     bd_acceleration = np.r_[np.nan * np.ones((1, 8)), np.diff(bd_velocity, axis=0)
                             / h[:, None]]
-    sihd = cascade(y, np.r_[1e-3, h])
+    sihd = batch_cascade(y, np.r_[1e-3, h])
     truth = read_topic(paper_bag, '/craft/ground_truth')
     truth_velocity = np.array([m.points[0].velocities for _, m in truth])
     assert [stamp(m) for _, m in truth] == stamps.tolist()

@@ -13,7 +13,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 
 from sihd_ros.bags.writer import bag_writer, write_interleaved
-from sihd_ros.estimation import backward_difference, cascade, CascadeParams
+from sihd_ros.estimation import backward_difference, batch_cascade, CascadeParams
 from sihd_ros.estimation.kalman import KalmanParams
 from sihd_ros.messages.cdr import joint_state_layout
 from sihd_ros.messages.typestore import TYPESTORE
@@ -69,7 +69,7 @@ def figures(bag: Path, params: CascadeParams) -> tuple[float, float, float]:
     """Steady velocity and acceleration RMSE, and the worst σ ratio to BD in 29–31 s."""
     seconds, y, rows, exact = recorded(bag)
     h = np.r_[1e-3, np.diff(seconds)]
-    estimate = cascade(y, h, params)
+    estimate = batch_cascade(y, h, params)
     t = seconds[rows]
     steady = (t >= 1.0) & ~((t > STOP - 0.01) & (t < STOP + 1.0))
     errors = [np.sqrt(np.mean((getattr(estimate, key)[rows][steady] - exact[steady, d]) ** 2))
