@@ -21,11 +21,12 @@ import numpy as np
 
 from sihd_ros.estimation import Cascade, Estimate
 from sihd_ros.estimation import timing
+from sihd_ros.estimation.arrays import Fields, FloatArray, IntArray
 from sihd_ros.estimation.kalman import KalmanFilter
-from sihd_ros.estimation.sample import cascade_samples, kalman_samples, work_arrays
+from sihd_ros.estimation.sample import cascade_samples, kalman_samples, Work
 from sihd_ros.settings import EstimatorConfig
 
-#: A streaming filter of the estimation core (``run``, ``kernel_state()``, ``h``).
+#: A streaming filter of the estimation core (``run``, ``kernel_state``, ``h``).
 Filter = Union[Cascade, KalmanFilter]
 
 #: Reasons a whole message is rejected.
@@ -115,7 +116,7 @@ class FilterMethod:
         label: Its name in logs, diagnostics and reports.
         build: The filter of a configuration for J joints, every joint pending.
         samples: The :mod:`~sihd_ros.estimation.sample` function that classifies
-            messages and steps the filter, its ``kernel_state()`` last.
+            messages and steps the filter, its ``kernel_state`` last.
         retune: Give a running filter a configuration's parameters in place;
             False when it cannot keep its state (it is then built afresh).
     """
@@ -171,13 +172,15 @@ class WinchEstimator:
         self.filter = self.method.build(config, n)
         self.clock = timing.SampleClock(n, config.sample_period, config.max_gap,
                                         config.skip_stale)
+        self._clock_fields = tuple(self.clock.state)
         #: Per-joint counts of each timing status (J, len(STATUS_NAMES)).
         self.status_count = np.zeros((n, len(timing.STATUS_NAMES)), dtype=np.int64)
         # One-message buffers: stamp, angles, and the work arrays of the method's
-        # samples function.
+        # samples function (and their fields, the form in which they cross into it).
         self._stamp = np.zeros(1, np.int64)
         self._angles = np.zeros((1, n))
-        self._buffers = work_arrays((1, n))
+        self._buffers = Work.empty((1, n))
+        self._buffer_fields = tuple(self._buffers)
         #: Rejected messages and skipped samples, by reason.
         self.rejected: Counter[str] = Counter()
 
@@ -217,11 +220,9 @@ class WinchEstimator:
         if restart:
             self.method = method
             self.filter = method.build(config, len(config.joint_names))
-            self.clock.has_last[:] = False  # the stamp rules start again with the filter
+            self.clock.state.has_last[:] = False  # the stamp rules start again with the filter
         self.filter.h = config.sample_period
-        self.clock.nominal_step = config.sample_period
-        self.clock.max_gap = config.max_gap
-        self.clock.skip_stale = config.skip_stale
+        self.clock.configure(config.sample_period, config.max_gap, config.skip_stale)
         return Restart.FILTER if restart else Restart.NONE
 
     def process(self, stamps_ns: np.ndarray, motor_angles: np.ndarray) -> Result:
@@ -236,28 +237,27 @@ class WinchEstimator:
             The estimates, which samples were used and their timing status.
         """
         angles = np.ascontiguousarray(motor_angles, dtype=np.float64)
-        work = work_arrays(angles.shape)
-        self._run(np.asarray(stamps_ns, dtype=np.int64), angles, work)
-        used, steps, reset, _, status, accepted, position, velocity, acceleration = work
-        return Result(Estimate(position, velocity, acceleration), accepted, status, steps, reset,
-                      used)
+        work = Work.empty(angles.shape)
+        self._run(np.asarray(stamps_ns, dtype=np.int64), angles, tuple(work))
+        return Result(Estimate(work.position, work.velocity, work.acceleration), work.accepted,
+                      work.status, work.steps, work.reset, work.angles)
 
     def process_one(self, stamp_ns: int, motor_angles: np.ndarray) -> Result:
         """Estimate one message (the node's path): :meth:`process` with T = 1, in buffers."""
         self._stamp[0] = stamp_ns
         self._angles[0] = motor_angles
-        self._run(self._stamp, self._angles, self._buffers)
-        used, steps, reset, _, status, accepted, position, velocity, acceleration = self._buffers
-        return Result(Estimate(position.copy(), velocity.copy(), acceleration.copy()),
-                      accepted.copy(), status.copy(), steps.copy(), reset.copy(), used.copy())
+        self._run(self._stamp, self._angles, self._buffer_fields)
+        work = self._buffers
+        return Result(Estimate(work.position.copy(), work.velocity.copy(),
+                               work.acceleration.copy()),
+                      work.accepted.copy(), work.status.copy(), work.steps.copy(),
+                      work.reset.copy(), work.angles.copy())
 
-    def _run(self, stamps_ns: np.ndarray, motor_angles: np.ndarray, work: tuple) -> None:
-        clock = self.clock
-        timing_settings = (clock.nominal_step, int(round(clock.max_gap * 1e9)),
-                           clock.skip_stale)
+    def _run(self, stamps_ns: IntArray, motor_angles: FloatArray, work: Fields) -> None:
+        """Run the method's samples function over ``work`` (a :class:`Work`'s fields)."""
         rejected = self.method.samples(
-            stamps_ns, motor_angles, self._config.gear_ratio, clock.state(), timing_settings,
-            self.status_count, work, *self.filter.kernel_state())
+            stamps_ns, motor_angles, self._config.gear_ratio, self._clock_fields,
+            tuple(self.clock.rules), self.status_count, work, self.filter.kernel_state)
         if rejected:
             self.rejected[NOT_ADVANCING] += rejected
 

@@ -35,8 +35,7 @@ def test_steps_resets_and_rejections_per_joint() -> None:
     reset = np.empty(present.shape, dtype=bool)
     status = np.empty(present.shape, dtype=np.int8)
     values = np.arange(present.size, dtype=float).reshape(present.shape)
-    timing.sample_steps(stamps, values, present, *clock.state(), clock.nominal_step,
-                        int(clock.max_gap * 1e9), False, steps, reset, status)
+    timing.sample_steps(stamps, values, present, clock.state, clock.rules, steps, reset, status)
     s = timing
     assert status[:, 0].tolist() == [s.FIRST, s.ACCEPTED, s.NOT_ADVANCING, s.ACCEPTED,
                                      s.GAP_RESET, s.BACKWARDS_RESET, s.ZERO_STAMP]
@@ -121,8 +120,8 @@ def test_skipping_steps_over_the_repeats() -> None:
     steps = np.empty((12, 1))
     reset = np.empty((12, 1), bool)
     status = np.empty((12, 1), np.int8)
-    timing.sample_steps(stamps, values, present, *clock.state(), 0.001, 50 * ms, True, steps,
-                        reset, status)
+    rules = timing.StepRules(0.001, 50 * ms, True)
+    timing.sample_steps(stamps, values, present, clock.state, rules, steps, reset, status)
     assert status[:, 0].tolist() == [timing.FIRST] + [timing.STALE_SKIPPED] * 3 + (
         [timing.ACCEPTED] + [timing.STALE_SKIPPED] * 3) * 2
     np.testing.assert_allclose(steps[[4, 8], 0], [0.010, 0.010], rtol=1e-12)
@@ -147,9 +146,8 @@ def test_result_gives_the_steps_and_resets_other_filters_need() -> None:
         present = np.isfinite(angles[rows])
         steps, reset = np.empty(shape), np.empty(shape, dtype=bool)
         status = np.empty(shape, dtype=np.int8)
-        timing.sample_steps(stamps[rows], angles[rows], present, *clock.state(),
-                            clock.nominal_step, int(round(clock.max_gap * 1e9)),
-                            clock.skip_stale, steps, reset, status)
+        timing.sample_steps(stamps[rows], angles[rows], present, clock.state, clock.rules, steps,
+                            reset, status)
         np.testing.assert_array_equal(result.steps, steps)
         np.testing.assert_array_equal(result.reset, reset)
         used = present & (status != timing.NOT_ADVANCING) & (status != timing.STALE_SKIPPED)

@@ -7,7 +7,8 @@ from typing import Iterable, Optional, Union
 
 import numpy as np
 
-from sihd_ros.estimation.kernel import run_cascade
+from sihd_ros.estimation.arrays import Fields
+from sihd_ros.estimation.kernel import CascadeState, run_cascade
 from sihd_ros.estimation.params import CascadeParams
 
 ArrayLike = Union[float, np.ndarray, Iterable[float]]
@@ -111,17 +112,17 @@ class Cascade:
             raise ValueError(f'n_joints = {n_joints} must be >= 0')
         self.n_joints = int(n_joints)
         self.h = float(as_steps(h, (1, 1), np.ones(1, bool))[0, 0])
-        self.params = params
         self._state = np.zeros((self.n_joints, 4))
         self._pending = np.ones(self.n_joints, dtype=bool)
+        #: Count of samples whose error was inside the first projector's
+        #: domain (E = 1), per joint, for stage 1 and stage 2.
+        self.inside_count = np.zeros((self.n_joints, 2), dtype=np.int64)
+        self.params = params
         # Buffers of the one-sample path, so every step calls the kernel
         # with arrays of the same types and allocates only its outputs.
         self._sample = np.empty((1, self.n_joints))
         self._steps = np.empty((1, self.n_joints))
         self._no_reset = np.zeros((1, self.n_joints), dtype=bool)
-        #: Count of samples whose error was inside the first projector's
-        #: domain (E = 1), per joint, for stage 1 and stage 2.
-        self.inside_count = np.zeros((self.n_joints, 2), dtype=np.int64)
 
     @property
     def params(self) -> CascadeParams:
@@ -131,11 +132,10 @@ class Cascade:
     @params.setter
     def params(self, params: CascadeParams) -> None:
         self._params = params
-        self._coefficients = params.as_array()
-
-    def kernel_state(self) -> tuple[np.ndarray, ...]:
-        """(coefficients, state, pending, inside_count), updated in place by the kernels."""
-        return self._coefficients, self._state, self._pending, self.inside_count
+        #: The parameters and state in force, updated in place by the kernels: the
+        #: fields of a :class:`~sihd_ros.estimation.kernel.CascadeState`.
+        self.kernel_state: Fields = tuple(CascadeState(params.as_array(), self._state,
+                                                       self._pending, self.inside_count))
 
     @property
     def state(self) -> np.ndarray:
@@ -188,9 +188,7 @@ class Cascade:
         position = np.empty(shape)
         velocity = np.empty(shape)
         acceleration = np.empty(shape)
-        run_cascade(samples, steps, resets, self._coefficients, self._state,
-                    self._pending, position, velocity, acceleration,
-                    self.inside_count)
+        run_cascade(samples, steps, resets, self.kernel_state, position, velocity, acceleration)
         if one_joint:
             return Estimate(position[:, 0], velocity[:, 0], acceleration[:, 0])
         return Estimate(position, velocity, acceleration)
@@ -211,8 +209,8 @@ class Cascade:
         if not (np.isfinite(used).all() and (used > 0).all()):
             raise ValueError(f'h = {h!r} must be positive and finite')
         out = np.empty((3, 1, self.n_joints))
-        run_cascade(self._sample, self._steps, self._no_reset, self._coefficients, self._state,
-                    self._pending, out[0], out[1], out[2], self.inside_count)
+        run_cascade(self._sample, self._steps, self._no_reset, self.kernel_state, out[0],
+                    out[1], out[2])
         return Estimate(out[0, 0], out[1, 0], out[2, 0])
 
 

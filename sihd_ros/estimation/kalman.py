@@ -20,24 +20,41 @@ one compiled kernel and give bit-identical results.
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import NamedTuple, Optional
 
 import numpy as np
 
+from sihd_ros.estimation.arrays import BoolArray, Fields, FloatArray
 from sihd_ros.estimation.cascade import ArrayLike, block_inputs, Estimate
 from sihd_ros.estimation.compiled import jit
 from sihd_ros.estimation.kalman_params import KalmanParams
 from sihd_ros.estimation.kernel import skip_sample
 from sihd_ros.estimation.noise import AngleNoise
 
-__all__ = ['angle_variance', 'batch_kalman', 'KalmanFilter', 'KalmanParams', 'run_kalman']
+__all__ = ['angle_variance', 'batch_kalman', 'KalmanFilter', 'KalmanParams', 'KalmanState',
+           'run_kalman']
 
 #: Per-joint state layout: x (3) then the upper triangle of P (p00 p01 p02 p11 p12 p22).
 STATE_SIZE = 9
 
 
+class KalmanState(NamedTuple):
+    """The filter's parameters and state for J joints, updated in place by :func:`run_kalman`.
+
+    Attributes:
+        coefficients: See :meth:`KalmanParams.as_array`.
+        state: (J, 9) state, see :data:`STATE_SIZE`.
+        pending: (J,) bool, joints waiting for their first input.
+    """
+
+    coefficients: FloatArray
+    state: FloatArray
+    pending: BoolArray
+
+
 @jit
-def run_kalman(y, h, reset, coefficients, state, pending, position, velocity, acceleration):
+def run_kalman(y: FloatArray, h: FloatArray, reset: BoolArray, filter_state: Fields,
+               position: FloatArray, velocity: FloatArray, acceleration: FloatArray) -> None:
     """Filter ``T`` samples of ``J`` joints, updating the (J, 9) state in place.
 
     A non-finite input skips that joint's sample (state kept, outputs NaN). A
@@ -49,13 +66,14 @@ def run_kalman(y, h, reset, coefficients, state, pending, position, velocity, ac
         y: Angles, (T, J).
         h: Steps, (T, J).
         reset: (T, J) bool.
-        coefficients: See :meth:`KalmanParams.as_array`.
-        state: (J, 9) state, see :data:`STATE_SIZE`.
-        pending: (J,) bool, joints waiting for their first input; updated.
+        filter_state: The fields of a :class:`KalmanState` (see
+            :data:`~sihd_ros.estimation.arrays.Fields`), updated.
         position: Output (T, J).
         velocity: Output (T, J).
         acceleration: Output (T, J).
     """
+    named = KalmanState(*filter_state)
+    coefficients, state, pending = named.coefficients, named.state, named.pending
     q = coefficients[0]
     r = coefficients[1]
     n_samples, n_joints = y.shape
@@ -128,13 +146,12 @@ class KalmanFilter:
             raise ValueError(f'n_joints = {n_joints} must be >= 0')
         self.params = params
         self.h = float(h)
-        self._coefficients = params.as_array()
         self._state = np.zeros((int(n_joints), STATE_SIZE))
         self._pending = np.ones(int(n_joints), dtype=bool)
-
-    def kernel_state(self) -> tuple[np.ndarray, ...]:
-        """(coefficients, state, pending), updated in place by the kernels."""
-        return self._coefficients, self._state, self._pending
+        #: The parameters and state, updated in place by the kernels: the fields of a
+        #: :class:`KalmanState`.
+        self.kernel_state: Fields = tuple(KalmanState(params.as_array(), self._state,
+                                                      self._pending))
 
     @property
     def state(self) -> np.ndarray:
@@ -161,8 +178,7 @@ class KalmanFilter:
         samples, steps, resets, one_joint = block_inputs(
             y, self.h if h is None else h, reset, ~self._pending)
         out = np.empty((3,) + samples.shape)
-        run_kalman(samples, steps, resets, self._coefficients, self._state, self._pending,
-                   out[0], out[1], out[2])
+        run_kalman(samples, steps, resets, self.kernel_state, out[0], out[1], out[2])
         if one_joint:
             out = out[:, :, 0]
         return Estimate(out[0], out[1], out[2])

@@ -7,14 +7,37 @@ Parameter layout: see :meth:`CascadeParams.as_array`.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
+from sihd_ros.estimation.arrays import BoolArray, Fields, FloatArray, IntArray
 from sihd_ros.estimation.compiled import jit
+
+__all__ = ['CascadeState', 'run_cascade', 'sihd2_step', 'skip_sample']
+
+
+class CascadeState(NamedTuple):
+    """The cascade's parameters and state for J joints, updated in place by :func:`run_cascade`.
+
+    Attributes:
+        coefficients: Packed parameters (10,), see :meth:`CascadeParams.as_array
+            <sihd_ros.estimation.params.CascadeParams.as_array>`.
+        state: (J, 4) stage-1 z1, z2, stage-2 z1, z2.
+        pending: (J,) bool, joints waiting for their first input.
+        inside_count: (J, 2) counts of E = 1 per stage.
+    """
+
+    coefficients: FloatArray
+    state: FloatArray
+    pending: BoolArray
+    inside_count: IntArray
 
 
 @jit
-def sihd2_step(y, z1, z2, h, alpha, mu, lambda_a, lambda_b, theta_a, theta_b):
+def sihd2_step(y: float, z1: float, z2: float, h: float, alpha: float, mu: float,
+               lambda_a: float, lambda_b: float, theta_a: float, theta_b: float
+               ) -> tuple[float, float, bool]:
     """Advance one SIHD-2 differentiator by one sample (paper eq. 27).
 
     Args:
@@ -55,7 +78,8 @@ def sihd2_step(y, z1, z2, h, alpha, mu, lambda_a, lambda_b, theta_a, theta_b):
 
 
 @jit
-def skip_sample(position, velocity, acceleration, k, j):
+def skip_sample(position: FloatArray, velocity: FloatArray, acceleration: FloatArray, k: int,
+                j: int) -> None:
     """Mark sample k of joint j skipped: NaN outputs (its state is kept)."""
     position[k, j] = np.nan
     velocity[k, j] = np.nan
@@ -63,8 +87,8 @@ def skip_sample(position, velocity, acceleration, k, j):
 
 
 @jit
-def run_cascade(y, h, reset, coefficients, state, pending, position, velocity,
-                acceleration, inside_count):
+def run_cascade(y: FloatArray, h: FloatArray, reset: BoolArray, filter_state: Fields,
+                position: FloatArray, velocity: FloatArray, acceleration: FloatArray) -> None:
     """Run the cascade over ``T`` samples of ``J`` joints, updating the state in place.
 
     A non-finite input skips that joint's sample: its state is kept and its
@@ -78,14 +102,15 @@ def run_cascade(y, h, reset, coefficients, state, pending, position, velocity,
         y: Inputs, shape (T, J).
         h: Steps, shape (T, J) (may be a broadcast view).
         reset: Re-initialise at that sample, shape (T, J) bool (may be a view).
-        coefficients: Packed parameters (10,).
-        state: (J, 4) float state, updated in place.
-        pending: (J,) bool, joints waiting for their first input; updated.
+        filter_state: The fields of a :class:`CascadeState` (see
+            :data:`~sihd_ros.estimation.arrays.Fields`), updated.
         position: Output (T, J), stage-1 z1.
         velocity: Output (T, J), stage-1 z2.
         acceleration: Output (T, J), stage-2 z2.
-        inside_count: (J, 2) int counts of E = 1 per stage, updated.
     """
+    named = CascadeState(*filter_state)
+    coefficients, state, pending = named.coefficients, named.state, named.pending
+    inside_count = named.inside_count
     alpha = coefficients[0]
     mu = coefficients[1]
     n_samples, n_joints = y.shape

@@ -16,9 +16,16 @@ since a gap counts from the last sample *received*.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
+from sihd_ros.estimation.arrays import BoolArray, FloatArray, Int8Array, IntArray
 from sihd_ros.estimation.compiled import jit
+
+__all__ = ['ABSENT', 'ACCEPTED', 'BACKWARDS_RESET', 'ClockState', 'FIRST', 'GAP_RESET',
+           'NOT_ADVANCING', 'sample_steps', 'SampleClock', 'STALE_SKIPPED', 'STATUS_NAMES',
+           'StepRules', 'ZERO_STAMP']
 
 #: Status of one joint's sample.
 ACCEPTED = 0
@@ -33,29 +40,65 @@ STATUS_NAMES = ('accepted', 'first', 'gap_reset', 'backwards_reset',
                 'not_advancing', 'zero_stamp', 'absent', 'stale_skipped')
 
 
+class ClockState(NamedTuple):
+    """Per-joint state of :func:`sample_steps`, (J,) arrays it updates in place.
+
+    Attributes:
+        last_ns: Stamp of each joint's last sample received (gaps and
+            non-advancing stamps count from it).
+        has_last: ``last_ns`` is valid.
+        used_ns: Stamp of each joint's last sample used (steps count from it).
+        last_value: Previous position of each joint.
+        stale_count: Stale samples (used or skipped) of each joint.
+    """
+
+    last_ns: IntArray
+    has_last: BoolArray
+    used_ns: IntArray
+    last_value: FloatArray
+    stale_count: IntArray
+
+    @classmethod
+    def start(cls, n_joints: int) -> ClockState:
+        """Return the state of ``n_joints`` joints that have no sample yet."""
+        return cls(np.zeros(n_joints, dtype=np.int64), np.zeros(n_joints, dtype=bool),
+                   np.zeros(n_joints, dtype=np.int64), np.full(n_joints, np.nan),
+                   np.zeros(n_joints, dtype=np.int64))
+
+
+class StepRules(NamedTuple):
+    """Settings of :func:`sample_steps`.
+
+    Attributes:
+        nominal_step: Step (s) for zero stamps.
+        max_gap_ns: Longest gap that does not reset.
+        skip_stale: Skip stale samples shorter than ``max_gap_ns`` after the last used one.
+    """
+
+    nominal_step: float
+    max_gap_ns: int
+    skip_stale: bool
+
+
 @jit
-def sample_steps(stamps_ns, values, present, last_ns, has_last, used_ns, last_value,
-                 stale_count, nominal_step, max_gap_ns, skip_stale, steps, reset, status):
+def sample_steps(stamps_ns: IntArray, values: FloatArray, present: BoolArray,
+                 clock: ClockState, rules: StepRules, steps: FloatArray, reset: BoolArray,
+                 status: Int8Array) -> None:
     """Classify every joint sample and compute its step (s).
 
     Args:
         stamps_ns: (T,) int64 header stamps.
         values: (T, J) positions, compared with the joint's previous one.
         present: (T, J) bool, the joint has a finite sample in that message.
-        last_ns: (J,) int64 stamp of each joint's last sample received (gaps
-            and non-advancing stamps count from it); updated.
-        has_last: (J,) bool, ``last_ns`` is valid; updated.
-        used_ns: (J,) int64 stamp of each joint's last sample used (steps
-            count from it); updated.
-        last_value: (J,) previous position of each joint; updated.
-        stale_count: (J,) int64 count of stale samples (used or skipped); updated.
-        nominal_step: Step (s) for zero stamps.
-        max_gap_ns: Longest gap that does not reset.
-        skip_stale: Skip stale samples shorter than ``max_gap_ns`` after the last used one.
+        clock: The joints' timing state, updated.
+        rules: The nominal step, the longest gap and whether stale samples are skipped.
         steps: (T, J) float output, the step of accepted samples.
         reset: (T, J) bool output, the estimator re-initialises there.
         status: (T, J) int8 output, one of the status constants.
     """
+    last_ns, has_last, used_ns = clock.last_ns, clock.has_last, clock.used_ns
+    last_value, stale_count = clock.last_value, clock.stale_count
+    nominal_step, max_gap_ns, skip_stale = rules.nominal_step, rules.max_gap_ns, rules.skip_stale
     n_samples, n_joints = present.shape
     for k in range(n_samples):
         stamp = stamps_ns[k]
@@ -101,16 +144,18 @@ class SampleClock:
 
     def __init__(self, n_joints: int, nominal_step: float, max_gap: float,
                  skip_stale: bool = False) -> None:
+        self.state = ClockState.start(n_joints)
+        self.configure(nominal_step, max_gap, skip_stale)
+
+    def configure(self, nominal_step: float, max_gap: float, skip_stale: bool) -> None:
+        """Apply new settings from the next sample (the state is kept)."""
         self.nominal_step = float(nominal_step)
         self.max_gap = float(max_gap)
         self.skip_stale = bool(skip_stale)
-        self.last_ns = np.zeros(n_joints, dtype=np.int64)
-        self.has_last = np.zeros(n_joints, dtype=bool)
-        self.used_ns = np.zeros(n_joints, dtype=np.int64)
-        self.last_value = np.full(n_joints, np.nan)
-        #: Stale samples (position repeated while the stamp advanced), per joint.
-        self.stale_count = np.zeros(n_joints, dtype=np.int64)
+        self.rules = StepRules(self.nominal_step, int(round(self.max_gap * 1e9)),
+                               self.skip_stale)
 
-    def state(self) -> tuple[np.ndarray, ...]:
-        """(last_ns, has_last, used_ns, last_value, stale_count), updated in place."""
-        return self.last_ns, self.has_last, self.used_ns, self.last_value, self.stale_count
+    @property
+    def stale_count(self) -> IntArray:
+        """Stale samples (position repeated while the stamp advanced), per joint."""
+        return self.state.stale_count
