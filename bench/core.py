@@ -7,10 +7,10 @@ from __future__ import annotations
 
 import time
 
+from bench.reference import cascade_reference, diop_reference
 import numpy as np
 
 from sihd_ros.estimation import Cascade, CascadeParams, diop_uniform
-from sihd_ros.estimation.reference import cascade_reference, diop_reference
 
 H = 1e-3
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 import enum
-from typing import Callable, Optional, Sequence, Union
+from typing import Any, Callable, Generic, Optional, Sequence, TypeVar, Union
 
 import numpy as np
 
@@ -108,8 +108,12 @@ class Result:
     angles: np.ndarray
 
 
+#: The filter of one :class:`FilterMethod`.
+F = TypeVar('F', Cascade, KalmanFilter)
+
+
 @dataclass(frozen=True)
-class FilterMethod:
+class FilterMethod(Generic[F]):
     """One estimator the node can run: its streaming filter and compiled message path.
 
     Attributes:
@@ -122,9 +126,9 @@ class FilterMethod:
     """
 
     label: str
-    build: Callable[[EstimatorConfig, int], Filter]
+    build: Callable[[EstimatorConfig, int], F]
     samples: Callable[..., int]
-    retune: Callable[[Filter, EstimatorConfig], bool]
+    retune: Callable[[F, EstimatorConfig], bool]
 
 
 def _retune_cascade(cascade: Cascade, config: EstimatorConfig) -> bool:
@@ -137,7 +141,7 @@ def _retune_kalman(kalman: KalmanFilter, config: EstimatorConfig) -> bool:
 
 
 #: The estimators, by the value of the ``estimator`` setting.
-FILTER_METHODS = {
+FILTER_METHODS: dict[str, FilterMethod[Any]] = {
     'sihd2': FilterMethod('SIHD-2', lambda c, n: Cascade(c.params, n, c.sample_period),
                           cascade_samples, _retune_cascade),
     'kalman': FilterMethod('Kalman', lambda c, n: KalmanFilter(c.kalman, n, c.sample_period),
@@ -284,7 +288,8 @@ class WinchEstimator:
     @property
     def stepped_count(self) -> np.ndarray:
         """Samples per joint the filter stepped to so far (accepted, not initialising)."""
-        return self.status_count[:, [timing.ACCEPTED, timing.ZERO_STAMP]].sum(axis=1)
+        stepped: IntArray = self.status_count[:, [timing.ACCEPTED, timing.ZERO_STAMP]].sum(axis=1)
+        return stepped
 
     def resets(self) -> int:
         """Count the resets so far (gaps and stamps going backwards), all joints."""

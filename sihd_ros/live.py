@@ -6,9 +6,10 @@ Used by the demo, the tests and the benchmarks (ros2cli is not on PyPI).
 from __future__ import annotations
 
 import time
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sihd_ros.messages.names import NODE_ESTIMATES
@@ -19,7 +20,7 @@ class EstimateRecorder(Node):
     """Records ``JointTrajectory`` estimates with their arrival time."""
 
     def __init__(self, topic: str = NODE_ESTIMATES,
-                 name: str = 'sihd_recorder', depth: int = 1000, **kwargs) -> None:
+                 name: str = 'sihd_recorder', depth: int = 1000, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                          reliability=ReliabilityPolicy.RELIABLE)
@@ -34,7 +35,7 @@ class EstimateRecorder(Node):
         self.messages.append((stamp, time.time(), list(message.joint_names), values))
 
 
-def spin_until(executor, condition: Callable[[], bool], timeout: float) -> bool:
+def spin_until(executor: Executor, condition: Callable[[], bool], timeout: float) -> bool:
     """Spin ``executor`` until ``condition()`` holds or ``timeout`` s pass."""
     deadline = time.monotonic() + timeout
     while not condition():

@@ -12,29 +12,32 @@ from collections import Counter
 import math
 import sys
 import time
-from typing import Any, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 ParameterType, SetParametersResult)
 import rclpy
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException
 try:
-    from rclpy.experimental import EventsExecutor
+    from rclpy.experimental.events_executor import EventsExecutor
+    EVENTS_EXECUTOR: Optional[Callable[..., Executor]] = EventsExecutor
 except ImportError:  # rclpy before Jazzy
-    EventsExecutor = None
+    EVENTS_EXECUTOR = None
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import JointState
-from sihd_ros.estimation import timing
+from sihd_ros.estimation import Estimate, timing
 from sihd_ros.estimator import Restart, WinchEstimator
 from sihd_ros.messages import names
-from sihd_ros.messages.cdr import estimate_layouts
+from sihd_ros.messages.cdr import estimate_layouts, Layout
 from sihd_ros.messages.joint_states import JointStateDecoder
 from sihd_ros.settings import BY_NAME, EstimatorConfig, Setting, SETTINGS
 from trajectory_msgs.msg import JointTrajectory
@@ -68,11 +71,13 @@ def descriptor(setting: Setting) -> ParameterDescriptor:
         text += ' [start-up only: --params-file or -p]'
     result = ParameterDescriptor(name=setting.name, type=kind, description=text,
                                  additional_constraints=setting.allowed or '')
-    if setting.low is not None and kind == ParameterType.PARAMETER_DOUBLE:
+    if setting.low is None or setting.high is None:  # (the table gives both or neither)
+        return result
+    if kind == ParameterType.PARAMETER_DOUBLE:
         low = setting.low if setting.special is None else min(setting.low, setting.special)
         result.floating_point_range = [FloatingPointRange(
             from_value=float(low), to_value=float(setting.high), step=0.0)]
-    elif setting.low is not None and kind == ParameterType.PARAMETER_INTEGER:
+    elif kind == ParameterType.PARAMETER_INTEGER:
         result.integer_range = [IntegerRange(from_value=int(setting.low),
                                              to_value=int(setting.high), step=1)]
     return result
@@ -91,7 +96,8 @@ class SihdNode(Node):
         self.values = {s.name: s.check(self.get_parameter_or(s.name).value) for s in SETTINGS}
         self.estimator = WinchEstimator(EstimatorConfig.from_values(self.values))
         self.decoder = self._decoder()
-        self._layouts: dict = {}  # output layouts by (joints used, frame id)
+        #: Output layouts by (joints used, frame id).
+        self._layouts: dict[tuple[bytes, str], tuple[Layout, Layout]] = {}
         self._rejected_logged = 0  # bad-input count at the last log line
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -196,7 +202,7 @@ class SihdNode(Node):
         return JointStateDecoder(self.estimator.joint_names,
                                  lambda raw, _: deserialize_message(raw, JointState))
 
-    def rejected(self) -> Counter:
+    def rejected(self) -> Counter[str]:
         """Rejected messages and skipped samples so far, by reason."""
         return self.decoder.rejected + self.estimator.rejected
 
@@ -257,7 +263,7 @@ class SihdNode(Node):
             self.get_logger().warn('stamp did not advance: sample rejected',
                                    throttle_duration_sec=LOG_THROTTLE)
 
-    def _publish(self, stamp: int, frame_id: str, used: np.ndarray, estimate) -> None:
+    def _publish(self, stamp: int, frame_id: str, used: np.ndarray, estimate: Estimate) -> None:
         key = (used.tobytes(), frame_id)
         layouts = self._layouts.get(key)
         if layouts is None:
@@ -275,7 +281,8 @@ class SihdNode(Node):
 
     # Diagnostics ------------------------------------------------------------
 
-    def _snapshot(self, now: Optional[float] = None) -> tuple:
+    def _snapshot(self, now: Optional[float] = None
+                  ) -> tuple[float, int, int, Optional[np.ndarray], np.ndarray]:
         """Counters at the start of a diagnostics period (inside counts: SIHD-2 only)."""
         cascade = self.estimator.cascade
         return (time.monotonic() if now is None else now, self.received,
@@ -323,13 +330,16 @@ class SihdNode(Node):
         values.update({f'rejected.{reason}': count
                        for reason, count in sorted(self.rejected().items())})
         cascade = self.estimator.cascade
-        if cascade is not None:  # the projector domains are SIHD-2's
+        share = None  # the projector domains are SIHD-2's (counted since the snapshot)
+        if cascade is not None and inside_before is not None:
             with np.errstate(invalid='ignore', divide='ignore'):
                 share = (cascade.inside_count - inside_before) / stepped[:, None]
         for j, name in enumerate(self.estimator.joint_names):
             values[f'{name}.estimator'] = estimator
-            for stage in (0, 1) if cascade is not None else ():
-                values[f'{name}.inside_first_domain.stage_{stage + 1}'] = float(share[j, stage])
+            if share is not None:
+                for stage in (0, 1):
+                    values[f'{name}.inside_first_domain.stage_{stage + 1}'] = float(
+                        share[j, stage])
         status = DiagnosticStatus(
             level=level, name=f'{self.get_name()}: estimator',
             hardware_id='craft_winches', message=text,
@@ -347,10 +357,10 @@ def spin(node: Node) -> None:
     does not return on SIGINT here, so it is driven by ``spin_once`` with a
     timeout, which lets the shutdown from the signal handler end the loop.
     """
-    if EventsExecutor is None:
+    if EVENTS_EXECUTOR is None:
         rclpy.spin(node)
         return
-    executor = EventsExecutor(context=node.context)
+    executor = EVENTS_EXECUTOR(context=node.context)
     executor.add_node(node)
     while node.context.ok():
         executor.spin_once(timeout_sec=0.1)
@@ -358,7 +368,7 @@ def spin(node: Node) -> None:
 
 def main(args: Optional[Sequence[str]] = None) -> int:
     """Run the node until SIGINT/SIGTERM; returns the exit code."""
-    rclpy.init(args=args)
+    rclpy.init(args=None if args is None else list(args))
     return run()
 
 
@@ -381,7 +391,7 @@ def run() -> int:
     finally:
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return code
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 import sys
-from typing import Optional, Sequence
+from typing import Optional, Sequence, TextIO
 
 from sihd_ros.settings import SETTINGS
 
@@ -52,7 +52,8 @@ def log_python_warnings() -> None:
     from rclpy.logging import get_logger
     logger = get_logger('sihd_node')
 
-    def show(message, category, filename, lineno, file=None, line=None) -> None:
+    def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+             file: Optional[TextIO] = None, line: Optional[str] = None) -> None:
         logger.warning(f'{category.__name__} ({Path(filename).name}:{lineno}): {message}')
 
     warnings.showwarning = show
@@ -66,12 +67,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print(usage())
         return 0
     import rclpy
+    from rclpy.utilities import try_shutdown
     rclpy.init(args=None if argv is None else args)
     log_python_warnings()
     try:  # discovery of the other participants runs while this import loads numba
         from sihd_ros.node import run
     except KeyboardInterrupt:
-        rclpy.try_shutdown()
+        try_shutdown()
         return 0
     return run()
 

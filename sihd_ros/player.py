@@ -18,7 +18,7 @@ import math
 from pathlib import Path
 import sys
 import time
-from typing import Callable, Iterable, Iterator, Optional, Sequence, TYPE_CHECKING
+from typing import Any, Callable, Iterable, Iterator, Optional, Sequence, TYPE_CHECKING
 
 from sihd_ros.messages.names import JOINT_STATES
 from sihd_ros.options import add_topic_option
@@ -185,7 +185,7 @@ def play(node: Node, bag: Path, options: PlayOptions) -> int:
     return sent
 
 
-def timeline(passes: Iterator[Iterable[tuple]], options: PlayOptions
+def timeline(passes: Iterator[Iterable[tuple[object, int, bytes]]], options: PlayOptions
              ) -> Iterator[tuple[Optional[float], int, bytes]]:
     """Yield (wall seconds after the start, log time, raw) of each message to send.
 
@@ -210,7 +210,7 @@ def timeline(passes: Iterator[Iterable[tuple]], options: PlayOptions
                    log_time, raw)
             count += 1
             last = log_time
-        if not options.loop or count < 2:
+        if not options.loop or count < 2 or first is None or last is None:
             return
         played += (last - first) * 1e-9 * count / (count - 1)
 
@@ -221,7 +221,7 @@ def pace(target: float) -> None:
         time.sleep(min(delay, 0.0005) if delay < 0.002 else delay - 0.001)
 
 
-def clock_message(kind, stamp_ns: int):
+def clock_message(kind: Callable[[], Any], stamp_ns: int) -> Any:
     """Return a ``rosgraph_msgs/Clock`` message of ``stamp_ns``."""
     message = kind()
     message.clock.sec, message.clock.nanosec = divmod(int(stamp_ns), 1_000_000_000)
@@ -277,6 +277,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
+    from rclpy.utilities import try_shutdown
 
     from sihd_ros.bags.reader import BagError
     rclpy.init(args=ros_args)
@@ -292,7 +293,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         pass
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return code
 
 

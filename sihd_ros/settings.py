@@ -61,7 +61,7 @@ class Setting:
         """The values :meth:`check` accepts, in words (None: any of the type)."""
         if self.choices:
             return f'one of: {", ".join(self.choices)}'
-        if self.low is None:
+        if self.low is None or self.high is None:  # (the table gives both or neither)
             return None
         text = interval_text(self.low, self.high, self.low_open, self.high_open)
         return text if self.special is None else f'{text} or {self.special}'

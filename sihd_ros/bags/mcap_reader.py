@@ -88,7 +88,7 @@ def read_indexed(files: Sequence[Path], topics: Sequence[str], expected: dict[st
         IndexUnusable: No summary, chunk or message indexes, or they do not
             account for every message (raised before the first message when it can be).
     """
-    seen: Counter = Counter()
+    seen: Counter[str] = Counter()
     for file in files:
         with open(file, 'rb') as stream:
             try:

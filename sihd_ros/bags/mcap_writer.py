@@ -72,9 +72,9 @@ class MessageBlock:
         return self.records[:, MESSAGE_HEADER:]
 
     def __len__(self) -> int:
-        return self.records.shape[0]
+        return int(self.records.shape[0])
 
-    def __getitem__(self, rows) -> MessageBlock:
+    def __getitem__(self, rows: Union[slice, np.ndarray]) -> MessageBlock:
         return MessageBlock(self.records[rows])
 
 
@@ -128,7 +128,8 @@ def message_records(channel: int, log_times: np.ndarray, messages: Messages,
 
 
 def _compress(records: np.ndarray, level: int) -> tuple[bytes, int]:
-    return zstandard.ZstdCompressor(level=level).compress(records), zlib.crc32(records)
+    data = records.data  # the buffer of the (contiguous) records, not a copy
+    return zstandard.ZstdCompressor(level=level).compress(data), zlib.crc32(data)
 
 
 @dataclass
@@ -149,7 +150,7 @@ class _Chunk:
     end: int
     size: int
     index: bytes  # message index entries (log time, offset), packed
-    compressed: Future
+    compressed: Future[tuple[bytes, int]]
 
 
 @dataclass

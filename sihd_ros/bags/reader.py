@@ -5,10 +5,11 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Iterator, Optional, Sequence
+from typing import Any, Callable, Iterable, Iterator, Optional, Sequence
 
 import numpy as np
 from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Connection
 
 from sihd_ros.bags.mcap_reader import IndexUnusable, read_indexed
 from sihd_ros.bags.recovery import mcap_files, Recovery
@@ -69,7 +70,7 @@ class JointStates:
     log_times_ns: np.ndarray
     motor_angles: np.ndarray
     messages: int
-    rejected: Counter = field(default_factory=Counter)
+    rejected: Counter[str] = field(default_factory=Counter)
     unknown_names: int = 0
     bag_joint_names: tuple[str, ...] = ()
     recovered: Optional[Recovery] = None
@@ -98,7 +99,8 @@ def open_bag(path: Path) -> AnyReader:
     return reader
 
 
-def topic_connections(reader: AnyReader, path: Path, topic: str, msgtype: str) -> list:
+def topic_connections(reader: AnyReader, path: Path, topic: str, msgtype: str
+                      ) -> list[Connection]:
     """Return the connections of ``topic``, checked to be ``msgtype``; else BagError."""
     connections = [c for c in reader.connections if c.topic == topic]
     if not connections:
@@ -110,7 +112,7 @@ def topic_connections(reader: AnyReader, path: Path, topic: str, msgtype: str) -
     return connections
 
 
-def _blocks(reader: AnyReader, connections: list, path: Path
+def _blocks(reader: AnyReader, connections: list[Connection], path: Path
             ) -> Iterator[tuple[str, RawMessages, np.ndarray]]:
     """Yield (topic, raw messages, log times) blocks from rosbags, in log-time order."""
     raws: dict[str, list[bytes]] = {}
@@ -161,7 +163,7 @@ def read_bag(path: Path, topic: str, joint_names: Sequence[str],
                 truth_connections = topic_connections(reader, path, truth_topic,
                                                       JOINT_TRAJECTORY)
             wanted = connections + truth_connections
-            expected: Counter = Counter()
+            expected: Counter[str] = Counter()
             for connection in wanted:
                 expected[connection.topic] += connection.msgcount
             files = mcap_files(path) if reader.is2 else []
@@ -201,8 +203,8 @@ def _recover(path: Path, topic: str, joint_names: Sequence[str], truth_topic: Op
                            f'{JOINT_STATE}')
 
     try:
-        blocks = ((t, RawMessages.join(raws), times)
-                  for t, raws, times in recovery.blocks([topic, truth_topic]))
+        wanted = [topic] if truth_topic is None else [topic, truth_topic]
+        blocks = ((t, RawMessages.join(raws), times) for t, raws, times in recovery.blocks(wanted))
         states, truth = _decode(path, topic, joint_names, truth_topic, progress, blocks,
                                 TYPESTORE.deserialize_cdr, True)
     except NoJointsError:
@@ -252,8 +254,9 @@ def _in_log_time_order(log_times: np.ndarray, *columns: np.ndarray) -> list[np.n
 
 def _decode(path: Path, topic: str, joint_names: Sequence[str], truth_topic: Optional[str],
             progress: Optional[Callable[[int], None]],
-            blocks: Iterable[tuple[str, RawMessages, np.ndarray]], deserialize,
-            learn_layouts: bool, expected: Optional[Counter] = None
+            blocks: Iterable[tuple[str, RawMessages, np.ndarray]],
+            deserialize: Callable[[bytes, str], Any], learn_layouts: bool,
+            expected: Optional[Counter[str]] = None
             ) -> tuple[JointStates, Optional[GroundTruth]]:
     """Decode the JointState and ground-truth blocks of a bag, into log-time order.
 
@@ -266,7 +269,7 @@ def _decode(path: Path, topic: str, joint_names: Sequence[str], truth_topic: Opt
     # would double the memory of a long recording that has none).
     velocities = _Columns(expected[topic])
     without_velocity = 0
-    truth = _Truth(joint_names, _Columns(expected[truth_topic]))
+    truth = _Truth(joint_names, _Columns(0 if truth_topic is None else expected[truth_topic]))
     messages = 0
     for block_topic, raws, times in blocks:
         if block_topic == topic:
@@ -337,7 +340,7 @@ class _Truth:
         layout, columns = self.layout
         matched, block = layout.match_block(raws)
         for k in np.flatnonzero(~matched):
-            if _deserialize(raws[k]) is not None:  # another layout: not sihd_sim's truth
+            if _deserialize(raws[int(k)]) is not None:  # another layout: not sihd_sim's truth
                 self.usable = False
                 return
             self.malformed += 1
@@ -352,7 +355,7 @@ class _Truth:
         return GroundTruth(*_in_log_time_order(*self.rows.result())[1:])
 
 
-def _deserialize(raw: bytes):
+def _deserialize(raw: bytes) -> Any:
     """Return a ground-truth JointTrajectory, or None when it does not decode."""
     try:
         return TYPESTORE.deserialize_cdr(raw, JOINT_TRAJECTORY)

@@ -64,7 +64,7 @@ class Recovery:
 
     files: tuple[Path, ...]
     reason: str = ''
-    counts: Counter = field(default_factory=Counter)
+    counts: Counter[str] = field(default_factory=Counter)
     types: dict[str, str] = field(default_factory=dict)
     spans: dict[str, list[int]] = field(default_factory=dict)
     skipped: list[str] = field(default_factory=list)

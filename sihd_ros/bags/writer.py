@@ -14,9 +14,10 @@ from __future__ import annotations
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterator, Optional, Sequence
+from typing import Any, Callable, Iterator, Optional, Sequence
 
 import numpy as np
+from rosbags.typesys.store import Typestore
 
 from sihd_ros.bags.mcap_writer import McapWriter, MessageBlock, Messages
 from sihd_ros.messages.typestore import TYPESTORE
@@ -58,7 +59,8 @@ class BagWriter:
         self.mcap = McapWriter(self._file, library='sihd_ros', threads=self.threads)
         self._schemas: dict[str, int] = {}
 
-    def add_connection(self, topic: str, msgtype: str, typestore=TYPESTORE) -> Connection:
+    def add_connection(self, topic: str, msgtype: str, typestore: Typestore = TYPESTORE
+                       ) -> Connection:
         """Add a topic of ``msgtype`` (schema from ``typestore``, ros2msg text)."""
         if msgtype not in self._schemas:
             text, _ = typestore.generate_msgdef(msgtype, ros_version=2)
@@ -74,7 +76,7 @@ class BagWriter:
         """Write messages of one topic, in the order given (see :func:`write_interleaved`)."""
         self.mcap.write(connection.id, log_times, messages)
 
-    def metadata(self) -> dict:
+    def metadata(self) -> dict[str, Any]:
         """Return the ``rosbag2_bagfile_information`` of ``metadata.yaml`` (version 9)."""
         counts = {c.id: self.mcap.channels[c.id - 1].count for c in self.connections}
         total = sum(counts.values())
@@ -149,7 +151,7 @@ def write_interleaved(writer: BagWriter,
     Returns:
         The number of messages written.
     """
-    by_topic: dict[int, list] = {}
+    by_topic: dict[int, list[tuple[Connection, np.ndarray, Messages]]] = {}
     for connection, times, messages in streams:
         by_topic.setdefault(connection.id, []).append((connection, times, messages))
     total = 0

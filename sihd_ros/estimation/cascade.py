@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Iterable, Optional, Union
+from typing import Optional, Union
 
 import numpy as np
+import numpy.typing as npt
 
 from sihd_ros.estimation.arrays import Fields
 from sihd_ros.estimation.kernel import CascadeState, run_cascade
 from sihd_ros.estimation.params import CascadeParams
 
-ArrayLike = Union[float, np.ndarray, Iterable[float]]
+ArrayLike = npt.ArrayLike
 
 
 @dataclass(frozen=True)
@@ -22,7 +23,7 @@ class Estimate:
     velocity: np.ndarray
     acceleration: np.ndarray
 
-    def rows(self, index) -> Estimate:
+    def rows(self, index: Union[int, slice, np.ndarray]) -> Estimate:
         """Return the estimate at ``index`` along the first (time) axis."""
         return Estimate(self.position[index], self.velocity[index], self.acceleration[index])
 

@@ -46,7 +46,8 @@ class AngleNoise:
     @property
     def sigma(self) -> np.ndarray:
         """(J,) standard deviation of the angle noise (rad), NaN where unknown."""
-        return np.sqrt(self.variance)
+        sigma: np.ndarray = np.sqrt(self.variance)
+        return sigma
 
 
 def angle_noise(angles: np.ndarray) -> AngleNoise:

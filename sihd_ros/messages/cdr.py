@@ -25,7 +25,7 @@ class _Builder:
     """Appends CDR fields to a template and remembers where the variable parts are."""
 
     data: bytearray = field(default_factory=bytearray)
-    padding: list = field(default_factory=list)
+    padding: list[int] = field(default_factory=list)
 
     def align(self, size: int) -> None:
         # Writers need not zero alignment padding (rclpy leaves it as is).

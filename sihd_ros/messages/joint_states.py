@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 import struct
-from typing import Callable, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 
@@ -44,18 +44,18 @@ class JointStateDecoder:
         learn_layouts: Learn fixed layouts (CDR only; off for ROS 1 bags).
     """
 
-    def __init__(self, joint_names: Sequence[str], deserialize: Callable[[bytes, str], object],
+    def __init__(self, joint_names: Sequence[str], deserialize: Callable[[bytes, str], Any],
                  learn_layouts: bool = True) -> None:
         self.index = {name: j for j, name in enumerate(joint_names)}
         self.deserialize = deserialize
         self.learn_layouts = learn_layouts
         self.layouts: list[_Known] = []
-        self.rejected: Counter = Counter()
+        self.rejected: Counter[str] = Counter()
         self.unknown = 0
         #: Every joint name seen, in first-seen order (what the bag has).
         self.names_seen: dict[str, None] = {}
 
-    def _learn(self, message) -> None:
+    def _learn(self, message: Any) -> None:
         """Add the fixed layout of a well-formed message."""
         names = list(message.name)
         n = len(names)
@@ -97,7 +97,7 @@ class JointStateDecoder:
         decoded = self._decode_slow(raw)
         return None if decoded is None else decoded[:3]
 
-    def _decode_slow(self, raw: bytes) -> Optional[tuple[int, np.ndarray, str, object]]:
+    def _decode_slow(self, raw: bytes) -> Optional[tuple[int, np.ndarray, str, Any]]:
         """Deserialise and map one message: (stamp, angles, frame id, message) or None."""
         try:
             message = self.deserialize(raw, JOINT_STATE)
@@ -112,6 +112,7 @@ class JointStateDecoder:
         if row.rejected is not None:
             self.rejected[row.rejected] += 1
             return None
+        assert row.motor_angles is not None  # (set whenever the message is not rejected)
         if row.non_finite:
             self.rejected[NON_FINITE] += row.non_finite
         self._learn(message)

@@ -58,7 +58,8 @@ def write_recording(recording: Recording, path: Path, sample_period: float,
     Ground truth and pose are published on the stamps of every n-th encoder
     sample, n set by their rates.
     """
-    from sihd_ros.bags.writer import bag_writer, write_interleaved
+    from sihd_ros.bags.mcap_writer import Messages
+    from sihd_ros.bags.writer import bag_writer, Connection, write_interleaved
     from sihd_ros.messages.cdr import joint_state_layout, joint_trajectory_layout
     reported = () if recording.encoder_velocity is None else (recording.encoder_velocity,)
     n = len(JOINT_NAMES)
@@ -66,7 +67,7 @@ def write_recording(recording: Recording, path: Path, sample_period: float,
     truth = joint_trajectory_layout(JOINT_NAMES)
     kept = slice(None, None, decimation(truth_rate, sample_period))
     with bag_writer(path) as writer:
-        streams = [
+        streams: list[tuple[Connection, np.ndarray, Messages]] = [
             (writer.add_connection(JOINT_STATES, JOINT_STATE),
              recording.stamps_ns, states.encode(recording.stamps_ns, recording.encoder,
                                                 *reported)),

@@ -68,7 +68,7 @@ class Craft:
     @property
     def n_winches(self) -> int:
         """Number of cables and winches."""
-        return self.exit_points.shape[0]
+        return int(self.exit_points.shape[0])
 
 
 def _axis_rotation(angle: np.ndarray, axis: int) -> tuple[np.ndarray, ...]:
@@ -87,7 +87,8 @@ def _axis_rotation(angle: np.ndarray, axis: int) -> tuple[np.ndarray, ...]:
     return value, first, -second
 
 
-def rotation_with_derivatives(rpy, rpy_rate, rpy_acc) -> tuple[np.ndarray, ...]:
+def rotation_with_derivatives(rpy: np.ndarray, rpy_rate: np.ndarray, rpy_acc: np.ndarray
+                              ) -> tuple[np.ndarray, ...]:
     """R = Rz(yaw)·Ry(pitch)·Rx(roll) and its exact first and second time derivatives."""
     factors = []
     for axis, k in ((2, 2), (1, 1), (0, 0)):
@@ -97,8 +98,9 @@ def rotation_with_derivatives(rpy, rpy_rate, rpy_acc) -> tuple[np.ndarray, ...]:
         factors.append((value, d_angle * rate, dd_angle * rate ** 2 + d_angle * acc))
     (a, da, dda), (b, db, ddb), (c, dc, ddc) = factors
 
-    def mul(x, y, z):
-        return x @ y @ z
+    def mul(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        product: np.ndarray = x @ y @ z
+        return product
 
     rotation = mul(a, b, c)
     first = mul(da, b, c) + mul(a, db, c) + mul(a, b, dc)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sihd_ros.sim.trajectory import moves, Trajectory
+from sihd_ros.sim.trajectory import moves, Step, Trajectory
 
 HOME = (0.0, 0.0, 1.2, 0.0, 0.0, 0.0)
 DEG = np.pi / 180
@@ -39,7 +39,7 @@ def static() -> Trajectory:
 
 def reversals() -> Trajectory:
     """20 s of fast back-and-forth moves (0.4 s each) that stress the estimators."""
-    plan = [('hold', 1.0)]
+    plan: list[Step] = [('hold', 1.0)]
     for k in range(23):
         sign = 1 if k % 2 == 0 else -1
         plan.append(('move', 0.4, (sign * 0.35, 0.2 * sign, 1.2 + 0.1 * sign,

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 #: Pose coordinates: x, y, z (m) and roll, pitch, yaw (rad, R = Rz·Ry·Rx).
 POSE_SIZE = 6
+#: One step of a plan for :func:`moves`: ``('hold', duration)``, ``('move', duration,
+#: pose)`` or ``('cruise', ramp, duration, velocity)``.
+Step = tuple[Any, ...]
 
 
 @dataclass(frozen=True)
@@ -19,7 +24,7 @@ class Knot:
     acceleration: np.ndarray
 
     @staticmethod
-    def rest(pose) -> Knot:
+    def rest(pose: npt.ArrayLike) -> Knot:
         """Return a knot at rest at ``pose``."""
         return Knot(np.asarray(pose, float), np.zeros(POSE_SIZE), np.zeros(POSE_SIZE))
 
@@ -67,7 +72,7 @@ class Trajectory:
         return pose, d1.sum(axis=1), d2.sum(axis=1)
 
 
-def moves(plan: list[tuple], start_pose) -> Trajectory:
+def moves(plan: Sequence[Step], start_pose: npt.ArrayLike) -> Trajectory:
     """Build a trajectory from a plan of steps.
 
     Each step is ``('hold', duration)``, ``('move', duration, pose)`` (rest to

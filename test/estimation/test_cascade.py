@@ -6,6 +6,7 @@ import os
 import subprocess
 import sys
 
+from bench.reference import cascade_reference, sihd2_stage
 import numpy as np
 import pytest
 
@@ -13,7 +14,6 @@ from sihd_ros.estimation import (backward_difference, batch_cascade, Cascade,
                                  CascadeParams, StageParams)
 from sihd_ros.estimation.compiled import jit_enabled
 from sihd_ros.estimation.kernel import sihd2_step
-from sihd_ros.estimation.reference import cascade_reference, sihd2_stage
 
 H = 1e-3
 

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+from bench.reference import diop_reference
 import numpy as np
 import pytest
 
 from sihd_ros.estimation import diop_taps, diop_uniform
 from sihd_ros.estimation.diop import diop_resampled
-from sihd_ros.estimation.reference import diop_reference
 
 H = 1e-3
 

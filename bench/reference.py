@@ -1,4 +1,4 @@
-"""Slow, literal transcriptions of the estimators, used as test oracles and benchmarks.
+"""Slow, literal transcriptions of the estimators: the tests' oracles and the benchmarks' baseline.
 
 Nothing here is optimised: each line follows design notes §2 (SIHD-2) and §4
 (Diop et al.) as written, so that the fast kernels can be checked against it.
