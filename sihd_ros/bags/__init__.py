@@ -1,1 +1,7 @@
-"""Bag input and output: batch CDR codecs, JointState reading, bag writing."""
+"""Bag input and output: reading (rosbag2, MCAP, ROS 1, damaged MCAP), joint selection, writing.
+
+The messages themselves (CDR layouts, the JointState decoder, the type store)
+are :mod:`sihd_ros.messages`.
+"""
+
+__all__ = ['mcap_reader', 'mcap_writer', 'reader', 'recovery', 'selection', 'writer']

@@ -23,6 +23,8 @@ from sihd_ros.bags.mcap_writer import CHUNK, MESSAGE, MESSAGE_HEADER, MESSAGE_IN
 from sihd_ros.messages.cdr import RawMessages
 import zstandard
 
+__all__ = ['IndexUnusable', 'read_indexed']
+
 
 class IndexUnusable(Exception):
     """The file cannot be read from its indexes; read it message by message instead."""

@@ -25,6 +25,8 @@ import zlib
 import numpy as np
 import zstandard
 
+__all__ = ['McapWriter', 'message_records', 'MessageBlock', 'Messages']
+
 MAGIC = b'\x89MCAP0\r\n'
 HEADER, FOOTER, SCHEMA, CHANNEL, MESSAGE, CHUNK, MESSAGE_INDEX, CHUNK_INDEX = range(1, 9)
 STATISTICS, METADATA, METADATA_INDEX, SUMMARY_OFFSET, DATA_END = range(0x0B, 0x10)

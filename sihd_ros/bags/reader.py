@@ -19,6 +19,9 @@ from sihd_ros.messages.names import JOINT_STATE, JOINT_TRAJECTORY
 from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.report_warnings import MALFORMED_GROUND_TRUTH
 
+__all__ = ['BagError', 'DamagedBagError', 'GroundTruth', 'JointStates', 'MALFORMED_TRUTH',
+           'NoJointsError', 'open_bag', 'read_bag', 'topic_connections']
+
 #: Reason in ``JointStates.rejected``: a ground-truth message that does not decode
 #: (the name of the warning it leads to).
 MALFORMED_TRUTH = MALFORMED_GROUND_TRUTH

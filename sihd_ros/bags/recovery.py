@@ -21,6 +21,8 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import breakup_chunk, StreamReader
 import numpy as np
 
+__all__ = ['mcap_files', 'Recovery']
+
 #: Messages per yielded block (bounds the raw bytes held at once).
 BLOCK = 50_000
 #: What a damaged record raises while being parsed.

@@ -12,3 +12,5 @@ Used by the live node, the bag reader and the bag writer alike:
 
 Nothing is imported here: the node loads neither rosbags nor the type store.
 """
+
+__all__ = ['cdr', 'joint_states', 'names', 'typestore']

@@ -16,6 +16,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+__all__ = ['CDR_LE', 'estimate_layouts', 'joint_state_layout', 'joint_trajectory_layout',
+           'Layout', 'RawMessages']
+
 #: CDR little-endian encapsulation header (XCDR1, as rclpy writes it).
 CDR_LE = b'\x00\x01\x00\x00'
 

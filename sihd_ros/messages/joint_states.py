@@ -19,6 +19,8 @@ from sihd_ros.estimator import map_joints, NO_CONFIGURED_JOINT, NON_FINITE, UNDE
 from sihd_ros.messages.cdr import joint_state_layout, Layout, RawMessages
 from sihd_ros.messages.names import JOINT_STATE
 
+__all__ = ['JointStateDecoder', 'MAX_LAYOUTS']
+
 #: Distinct layouts learned before the rest is decoded one by one.
 MAX_LAYOUTS = 8
 
