@@ -98,8 +98,9 @@ def cascade_samples(stamps_ns: IntArray, motor_angles: FloatArray, gear_ratio: f
                     filter_state: Fields) -> int:
     """:func:`classify_samples`, then the SIHD-2 cascade; returns rejected samples.
 
-    The structures come as the plain tuples of their fields (:data:`~sihd_ros.estimation.
-    arrays.Fields`): a :class:`~sihd_ros.estimation.timing.ClockState`, a
+    The structures come as the plain tuples of their fields
+    (:data:`~sihd_ros.estimation.arrays.Fields`), named here: a
+    :class:`~sihd_ros.estimation.timing.ClockState`, a
     :class:`~sihd_ros.estimation.timing.StepRules`, a :class:`Work` and the cascade's
     :attr:`Cascade.kernel_state <sihd_ros.estimation.cascade.Cascade.kernel_state>`.
     """
