@@ -18,7 +18,10 @@ import math
 from pathlib import Path
 import sys
 import time
-from typing import Callable, Iterable, Iterator, Optional, Sequence, TYPE_CHECKING
+from typing import Any, Callable, Iterable, Iterator, Optional, Sequence, TYPE_CHECKING
+
+from sihd_ros.messages.names import JOINT_STATES
+from sihd_ros.options import add_topic_option
 
 if TYPE_CHECKING:  # rclpy is imported when playing, not for --help
     from rclpy.executors import Executor
@@ -49,8 +52,8 @@ class PlayOptions:
         loop: Play the bag again and again until interrupted.
     """
 
-    topic: str = '/joint_states'
-    out_topic: str = '/joint_states'
+    topic: str = JOINT_STATES
+    out_topic: str = JOINT_STATES
     rate: float = 1.0
     duration: Optional[float] = None
     subscribers: int = 1
@@ -135,7 +138,8 @@ def play(node: Node, bag: Path, options: PlayOptions) -> int:
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
 
-    from sihd_ros.bags.reader import JOINT_STATE, open_bag, topic_connections
+    from sihd_ros.bags.reader import open_bag, topic_connections
+    from sihd_ros.messages.names import JOINT_STATE
 
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEPTH,
                      reliability=ReliabilityPolicy.RELIABLE if options.reliable
@@ -181,7 +185,7 @@ def play(node: Node, bag: Path, options: PlayOptions) -> int:
     return sent
 
 
-def timeline(passes: Iterator[Iterable[tuple]], options: PlayOptions
+def timeline(passes: Iterator[Iterable[tuple[object, int, bytes]]], options: PlayOptions
              ) -> Iterator[tuple[Optional[float], int, bytes]]:
     """Yield (wall seconds after the start, log time, raw) of each message to send.
 
@@ -206,7 +210,7 @@ def timeline(passes: Iterator[Iterable[tuple]], options: PlayOptions
                    log_time, raw)
             count += 1
             last = log_time
-        if not options.loop or count < 2:
+        if not options.loop or count < 2 or first is None or last is None:
             return
         played += (last - first) * 1e-9 * count / (count - 1)
 
@@ -217,7 +221,7 @@ def pace(target: float) -> None:
         time.sleep(min(delay, 0.0005) if delay < 0.002 else delay - 0.001)
 
 
-def clock_message(kind, stamp_ns: int):
+def clock_message(kind: Callable[[], Any], stamp_ns: int) -> Any:
     """Return a ``rosgraph_msgs/Clock`` message of ``stamp_ns``."""
     message = kind()
     message.clock.sec, message.clock.nanosec = divmod(int(stamp_ns), 1_000_000_000)
@@ -242,8 +246,8 @@ def parser() -> argparse.ArgumentParser:
     result = argparse.ArgumentParser(prog='sihd_play', description=__doc__.splitlines()[0],
                                      epilog='Arguments after --ros-args go to ROS.')
     result.add_argument('bag', type=Path)
-    result.add_argument('--topic', default='/joint_states', help='JointState topic in the bag')
-    result.add_argument('--to', default='/joint_states', help='topic to publish on')
+    add_topic_option(result, 'JointState topic in the bag')
+    result.add_argument('--to', default=JOINT_STATES, help='topic to publish on')
     result.add_argument('--rate', type=rate_value, default=1.0,
                         help='speed factor (0.5: half speed), or "max": as fast as the '
                         'subscribers take it')
@@ -273,6 +277,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
+    from rclpy.utilities import try_shutdown
 
     from sihd_ros.bags.reader import BagError
     rclpy.init(args=ros_args)
@@ -288,7 +293,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         pass
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return code
 
 

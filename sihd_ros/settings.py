@@ -16,9 +16,9 @@ from typing import Any, Mapping, Optional, Sequence
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.kalman_params import KalmanParams
 from sihd_ros.estimation.params import check_range, interval_text, PAPER_RANGES
+from sihd_ros.messages.names import NODE_NAME
 import yaml
 
-NODE_NAME = 'sihd_node'
 #: θb value meaning "the same as the stage's θ" (θa).
 SAME_THETA = -1.0
 #: Values of the ``estimator`` setting: SIHD-2 (the default) or the Kalman filter.
@@ -61,7 +61,7 @@ class Setting:
         """The values :meth:`check` accepts, in words (None: any of the type)."""
         if self.choices:
             return f'one of: {", ".join(self.choices)}'
-        if self.low is None:
+        if self.low is None or self.high is None:  # (the table gives both or neither)
             return None
         text = interval_text(self.low, self.high, self.low_open, self.high_open)
         return text if self.special is None else f'{text} or {self.special}'

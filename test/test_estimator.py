@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sihd_ros.estimation import Cascade, timing
-from sihd_ros.estimation.kalman import kalman, KalmanFilter, KalmanParams
+from sihd_ros.estimation.kalman import batch_kalman, KalmanFilter, KalmanParams
 from sihd_ros.estimator import map_joints, Restart, WinchEstimator
 from sihd_ros.settings import EstimatorConfig, ESTIMATORS
 
@@ -35,8 +35,7 @@ def test_steps_resets_and_rejections_per_joint() -> None:
     reset = np.empty(present.shape, dtype=bool)
     status = np.empty(present.shape, dtype=np.int8)
     values = np.arange(present.size, dtype=float).reshape(present.shape)
-    timing.sample_steps(stamps, values, present, *clock.state(), clock.nominal_step,
-                        int(clock.max_gap * 1e9), False, steps, reset, status)
+    timing.sample_steps(stamps, values, present, clock.state, clock.rules, steps, reset, status)
     s = timing
     assert status[:, 0].tolist() == [s.FIRST, s.ACCEPTED, s.NOT_ADVANCING, s.ACCEPTED,
                                      s.GAP_RESET, s.BACKWARDS_RESET, s.ZERO_STAMP]
@@ -121,8 +120,8 @@ def test_skipping_steps_over_the_repeats() -> None:
     steps = np.empty((12, 1))
     reset = np.empty((12, 1), bool)
     status = np.empty((12, 1), np.int8)
-    timing.sample_steps(stamps, values, present, *clock.state(), 0.001, 50 * ms, True, steps,
-                        reset, status)
+    rules = timing.StepRules(0.001, 50 * ms, True)
+    timing.sample_steps(stamps, values, present, clock.state, rules, steps, reset, status)
     assert status[:, 0].tolist() == [timing.FIRST] + [timing.STALE_SKIPPED] * 3 + (
         [timing.ACCEPTED] + [timing.STALE_SKIPPED] * 3) * 2
     np.testing.assert_allclose(steps[[4, 8], 0], [0.010, 0.010], rtol=1e-12)
@@ -147,9 +146,8 @@ def test_result_gives_the_steps_and_resets_other_filters_need() -> None:
         present = np.isfinite(angles[rows])
         steps, reset = np.empty(shape), np.empty(shape, dtype=bool)
         status = np.empty(shape, dtype=np.int8)
-        timing.sample_steps(stamps[rows], angles[rows], present, *clock.state(),
-                            clock.nominal_step, int(round(clock.max_gap * 1e9)),
-                            clock.skip_stale, steps, reset, status)
+        timing.sample_steps(stamps[rows], angles[rows], present, clock.state, clock.rules, steps,
+                            reset, status)
         np.testing.assert_array_equal(result.steps, steps)
         np.testing.assert_array_equal(result.reset, reset)
         used = present & (status != timing.NOT_ADVANCING) & (status != timing.STALE_SKIPPED)
@@ -174,7 +172,7 @@ def restless(n: int = 600, joints: int = 2, seed: int = 3) -> tuple[np.ndarray, 
 
 
 def test_kalman_estimator_is_the_batch_filter_over_the_node_samples() -> None:
-    """The node's compiled path (kalman_samples) equals kalman() on the samples it took."""
+    """The node's compiled path (kalman_samples) equals batch_kalman() on the samples it took."""
     stamps, angles = restless()
     params = KalmanParams(jerk_density=40.0, angle_variance=3e-8)
     node = WinchEstimator(EstimatorConfig.from_values({
@@ -186,7 +184,7 @@ def test_kalman_estimator_is_the_batch_filter_over_the_node_samples() -> None:
     # The samples, steps and resets as the SIHD-2 estimator classifies them.
     sihd2 = WinchEstimator(EstimatorConfig.from_values({'joint_names': ['a', 'b']}))
     seen = sihd2.process(stamps, angles)
-    want = kalman(seen.angles, seen.steps, params, seen.reset)
+    want = batch_kalman(seen.angles, seen.steps, params, seen.reset)
     for name in ('position', 'velocity', 'acceleration'):
         np.testing.assert_array_equal(np.r_[getattr(got, name), getattr(rest, name)],
                                       getattr(want, name))

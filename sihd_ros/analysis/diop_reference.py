@@ -16,7 +16,7 @@ import numpy as np
 
 from sihd_ros.analysis.diop_settings import DIOP_AT, DIOP_DEGREE
 from sihd_ros.estimation.cascade import Estimate
-from sihd_ros.estimation.diop import diop, diop_resampled
+from sihd_ros.estimation.diop import diop_resampled, diop_uniform
 
 __all__ = ['fit_diop']
 
@@ -41,7 +41,7 @@ def fit_diop(seconds: np.ndarray, angles: np.ndarray, step: float, window: int,
         rows that do not advance.
     """
     if advancing is None:
-        return diop(angles, step, window, degree, at)
+        return diop_uniform(angles, step, window, degree, at)
     out = [np.full(angles.shape, np.nan) for _ in range(3)]
     if advancing.sum() > 1:
         fit = diop_resampled(seconds[advancing], angles[advancing], step, window, degree, at)

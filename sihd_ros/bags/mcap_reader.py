@@ -19,9 +19,11 @@ import zlib
 from mcap.reader import make_reader
 import numpy as np
 
-from sihd_ros.bags.codec import RawMessages
 from sihd_ros.bags.mcap_writer import CHUNK, MESSAGE, MESSAGE_HEADER, MESSAGE_INDEX
+from sihd_ros.messages.cdr import RawMessages
 import zstandard
+
+__all__ = ['IndexUnusable', 'read_indexed']
 
 
 class IndexUnusable(Exception):
@@ -88,7 +90,7 @@ def read_indexed(files: Sequence[Path], topics: Sequence[str], expected: dict[st
         IndexUnusable: No summary, chunk or message indexes, or they do not
             account for every message (raised before the first message when it can be).
     """
-    seen: Counter = Counter()
+    seen: Counter[str] = Counter()
     for file in files:
         with open(file, 'rb') as stream:
             try:

@@ -25,6 +25,8 @@ import zlib
 import numpy as np
 import zstandard
 
+__all__ = ['McapWriter', 'message_records', 'MessageBlock', 'Messages']
+
 MAGIC = b'\x89MCAP0\r\n'
 HEADER, FOOTER, SCHEMA, CHANNEL, MESSAGE, CHUNK, MESSAGE_INDEX, CHUNK_INDEX = range(1, 9)
 STATISTICS, METADATA, METADATA_INDEX, SUMMARY_OFFSET, DATA_END = range(0x0B, 0x10)
@@ -72,9 +74,9 @@ class MessageBlock:
         return self.records[:, MESSAGE_HEADER:]
 
     def __len__(self) -> int:
-        return self.records.shape[0]
+        return int(self.records.shape[0])
 
-    def __getitem__(self, rows) -> MessageBlock:
+    def __getitem__(self, rows: Union[slice, np.ndarray]) -> MessageBlock:
         return MessageBlock(self.records[rows])
 
 
@@ -128,7 +130,8 @@ def message_records(channel: int, log_times: np.ndarray, messages: Messages,
 
 
 def _compress(records: np.ndarray, level: int) -> tuple[bytes, int]:
-    return zstandard.ZstdCompressor(level=level).compress(records), zlib.crc32(records)
+    data = records.data  # the buffer of the (contiguous) records, not a copy
+    return zstandard.ZstdCompressor(level=level).compress(data), zlib.crc32(data)
 
 
 @dataclass
@@ -149,7 +152,7 @@ class _Chunk:
     end: int
     size: int
     index: bytes  # message index entries (log time, offset), packed
-    compressed: Future
+    compressed: Future[tuple[bytes, int]]
 
 
 @dataclass

@@ -21,6 +21,8 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import breakup_chunk, StreamReader
 import numpy as np
 
+__all__ = ['mcap_files', 'Recovery']
+
 #: Messages per yielded block (bounds the raw bytes held at once).
 BLOCK = 50_000
 #: What a damaged record raises while being parsed.
@@ -64,7 +66,7 @@ class Recovery:
 
     files: tuple[Path, ...]
     reason: str = ''
-    counts: Counter = field(default_factory=Counter)
+    counts: Counter[str] = field(default_factory=Counter)
     types: dict[str, str] = field(default_factory=dict)
     spans: dict[str, list[int]] = field(default_factory=dict)
     skipped: list[str] = field(default_factory=list)

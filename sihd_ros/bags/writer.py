@@ -1,4 +1,7 @@
-"""Writing rosbag2 bags (MCAP with zstd chunks, Jazzy metadata v9) atomically.
+"""Writing rosbag2 bags (MCAP with zstd chunks, Jazzy metadata v9).
+
+Into a staging path of :func:`~sihd_ros.output.atomic_output`, so that a
+failure leaves no bag that looks complete.
 
 The MCAP file comes from :class:`~sihd_ros.bags.mcap_writer.McapWriter`
 (blocks of messages at once); the schemas are the ros2msg definitions that
@@ -11,47 +14,16 @@ from __future__ import annotations
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-import shutil
-import tempfile
-from typing import Callable, Iterator, Optional, Sequence
+from typing import Any, Callable, Iterator, Optional, Sequence
 
 import numpy as np
-from rosbags.typesys import get_typestore, Stores
+from rosbags.typesys.store import Typestore
 
 from sihd_ros.bags.mcap_writer import McapWriter, MessageBlock, Messages
+from sihd_ros.messages.typestore import TYPESTORE
 import yaml
 
-#: The one type store of the package: ROS 2 Jazzy.
-TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
-
-
-class OutputExistsError(FileExistsError):
-    """The output path exists and overwriting was not asked for."""
-
-
-@contextmanager
-def atomic_output(path: Path, force: bool = False) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``, renamed to it only on success.
-
-    Nothing that looks complete is left behind on failure: the temporary
-    directory is removed, and an existing ``path`` is replaced only at the end.
-
-    Raises:
-        OutputExistsError: ``path`` exists and ``force`` is false.
-    """
-    path = Path(path)
-    if path.exists() and not force:
-        raise OutputExistsError(f'{path} exists; pass --force to overwrite it')
-    path.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f'.{path.name}.', suffix='.partial',
-                                    dir=path.parent))
-    try:
-        yield staging / path.name
-        if path.exists():
-            shutil.rmtree(path) if path.is_dir() else path.unlink()
-        (staging / path.name).rename(path)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+__all__ = ['bag_writer', 'BagWriter', 'Connection', 'write_interleaved']
 
 
 @dataclass(frozen=True)
@@ -87,7 +59,8 @@ class BagWriter:
         self.mcap = McapWriter(self._file, library='sihd_ros', threads=self.threads)
         self._schemas: dict[str, int] = {}
 
-    def add_connection(self, topic: str, msgtype: str, typestore=TYPESTORE) -> Connection:
+    def add_connection(self, topic: str, msgtype: str, typestore: Typestore = TYPESTORE
+                       ) -> Connection:
         """Add a topic of ``msgtype`` (schema from ``typestore``, ros2msg text)."""
         if msgtype not in self._schemas:
             text, _ = typestore.generate_msgdef(msgtype, ros_version=2)
@@ -103,7 +76,7 @@ class BagWriter:
         """Write messages of one topic, in the order given (see :func:`write_interleaved`)."""
         self.mcap.write(connection.id, log_times, messages)
 
-    def metadata(self) -> dict:
+    def metadata(self) -> dict[str, Any]:
         """Return the ``rosbag2_bagfile_information`` of ``metadata.yaml`` (version 9)."""
         counts = {c.id: self.mcap.channels[c.id - 1].count for c in self.connections}
         total = sum(counts.values())
@@ -178,7 +151,7 @@ def write_interleaved(writer: BagWriter,
     Returns:
         The number of messages written.
     """
-    by_topic: dict[int, list] = {}
+    by_topic: dict[int, list[tuple[Connection, np.ndarray, Messages]]] = {}
     for connection, times, messages in streams:
         by_topic.setdefault(connection.id, []).append((connection, times, messages))
     total = 0

@@ -18,9 +18,11 @@ import sys
 from typing import Any, Callable, Optional, Sequence, Union
 
 from sihd_ros.bags.reader import BagError
-from sihd_ros.bags.selection import GROUND_TRUTH, read_joint_states
-from sihd_ros.bags.writer import atomic_output, bag_writer, OutputExistsError
+from sihd_ros.bags.selection import read_joint_states
+from sihd_ros.bags.writer import bag_writer
 from sihd_ros.estimator import WinchEstimator
+from sihd_ros.messages.names import GROUND_TRUTH
+from sihd_ros.output import atomic_output, OutputExistsError
 from sihd_ros.progress import progress_bar
 from sihd_ros.replay.methods import LABELS
 from sihd_ros.replay.pipeline import replay, ReplayOptions

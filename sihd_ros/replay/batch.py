@@ -17,7 +17,7 @@ import sys
 from typing import Any, Iterator, Optional, Sequence
 
 from sihd_ros.analysis.quantities import cell, QUANTITIES
-from sihd_ros.bags.writer import atomic_output
+from sihd_ros.output import atomic_output
 from sihd_ros.progress import progress_bar
 from sihd_ros.replay.bag import (default_output, EXPECTED_ERRORS, Outputs, replay_bag,
                                  Source)

@@ -14,7 +14,7 @@ import sys
 from typing import Optional, Sequence, TYPE_CHECKING
 
 from sihd_ros.analysis.diop_settings import DIOP_AT, DIOP_DEGREE, DIOP_SPAN
-from sihd_ros.bags.selection import add_joint_options
+from sihd_ros.options import add_joint_options, add_topic_option
 from sihd_ros.replay.methods import METHODS, REQUIRED
 
 if TYPE_CHECKING:
@@ -38,7 +38,7 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         help='bags replayed at once, in worker processes (default 1)')
     parser.add_argument('--params', type=Path, default=None,
                         help="parameter YAML of sihd_node (default: the paper's values)")
-    parser.add_argument('--topic', default='/joint_states', help='JointState topic')
+    add_topic_option(parser)
     parser.add_argument('--out', type=Path, default=None,
                         help='output directory (default: <bag name>_sihd/ beside the bag; '
                         'for several bags, the folder holding one output folder per bag)')
@@ -72,7 +72,7 @@ def job_of(args: argparse.Namespace) -> BagJob:
     Raises:
         ValueError: A bad option or parameter file.
     """
-    from sihd_ros.bags.selection import setting_overrides
+    from sihd_ros.options import setting_overrides
     from sihd_ros.replay.bag import Outputs, replay_config, Source
     from sihd_ros.replay.batch import BagJob
     from sihd_ros.replay.pipeline import ReplayOptions

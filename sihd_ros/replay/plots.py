@@ -13,9 +13,9 @@ from matplotlib.figure import Figure  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from sihd_ros.messages.names import NODE_ESTIMATES  # noqa: E402
 from sihd_ros.replay.gathered import Series  # noqa: E402
 from sihd_ros.replay.pipeline import Replayed  # noqa: E402
-from sihd_ros.replay.sinks import NODE_ESTIMATES  # noqa: E402
 
 __all__ = ['all_figures']
 

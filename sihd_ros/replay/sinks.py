@@ -14,20 +14,18 @@ from typing import Optional, Protocol, Sequence, TextIO
 import numpy as np
 
 from sihd_ros.analysis.quantities import QUANTITIES
-from sihd_ros.bags.codec import estimate_layouts, Layout
 from sihd_ros.bags.mcap_writer import MessageBlock
 from sihd_ros.bags.reader import JointStates
-from sihd_ros.bags.writer import BagWriter, Connection, TYPESTORE, write_interleaved
+from sihd_ros.bags.writer import BagWriter, Connection, write_interleaved
 from sihd_ros.estimation import Estimate
+from sihd_ros.messages.cdr import estimate_layouts, Layout
+from sihd_ros.messages.names import (BACKWARD_DIFFERENCE_ESTIMATES as BD_ESTIMATES, DIOP_ESTIMATES,
+                                     JOINT_STATE, JOINT_TRAJECTORY, NODE_ESTIMATES, NODE_STATES)
+from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.replay.gathered import Block
 
-__all__ = ['BagSink', 'BD_ESTIMATES', 'CsvSink', 'DIOP_ESTIMATES', 'NODE_ESTIMATES',
-           'NODE_STATES', 'Sink']
+__all__ = ['BagSink', 'CsvSink', 'Sink']
 
-NODE_STATES = '/sihd_node/joint_states'
-NODE_ESTIMATES = '/sihd_node/joint_estimates'
-DIOP_ESTIMATES = '/diop/joint_estimates'
-BD_ESTIMATES = '/backward_difference/joint_estimates'
 #: Bytes of output messages encoded at a time (fits in a core's L2 cache).
 ENCODE_BYTES = 1 << 18
 
@@ -105,10 +103,8 @@ class CsvSink:
 
 
 def _connections(writer: BagWriter) -> dict[str, Connection]:
-    kinds = {NODE_STATES: 'sensor_msgs/msg/JointState',
-             NODE_ESTIMATES: 'trajectory_msgs/msg/JointTrajectory',
-             DIOP_ESTIMATES: 'trajectory_msgs/msg/JointTrajectory',
-             BD_ESTIMATES: 'trajectory_msgs/msg/JointTrajectory'}
+    kinds = {NODE_STATES: JOINT_STATE, NODE_ESTIMATES: JOINT_TRAJECTORY,
+             DIOP_ESTIMATES: JOINT_TRAJECTORY, BD_ESTIMATES: JOINT_TRAJECTORY}
     return {topic: writer.add_connection(topic, kind, typestore=TYPESTORE)
             for topic, kind in kinds.items()}
 

@@ -9,7 +9,7 @@ from typing import Any, Optional, Sequence
 
 # Light imports only: ``--help`` and the argument checks load no numpy, numba or rosbags.
 from sihd_ros.analysis.quantities import QUANTITIES
-from sihd_ros.bags.selection import add_joint_options, setting_overrides
+from sihd_ros.options import add_joint_options, add_topic_option, setting_overrides
 from sihd_ros.tune.choices import ALL, OBJECTIVES, REFERENCES, TuneOptions
 
 #: ``--estimator``: the node's ``estimator`` values (``sihd_ros.settings.ESTIMATORS``,
@@ -30,7 +30,7 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     parser.add_argument('--params', type=Path, default=None,
                         help='base parameter YAML (joints, gear ratio, values not tuned; '
                         'default: the paper eq. 32)')
-    parser.add_argument('--topic', default=TuneOptions.topic, help='JointState topic')
+    add_topic_option(parser)
     add_joint_options(parser)
     parser.add_argument('--reference', choices=REFERENCES, default='auto',
                         help='truth (/craft/ground_truth), measured (JointState velocity), '
@@ -120,7 +120,7 @@ def options_of(args: argparse.Namespace, names: tuple[str, ...]) -> TuneOptions:
 
 def run(args: argparse.Namespace) -> Path:
     """Tune and write every output; returns the output directory."""
-    from sihd_ros.bags.writer import atomic_output
+    from sihd_ros.output import atomic_output
     from sihd_ros.settings import load_config
     from sihd_ros.tune.session import tune, write_outputs
 
@@ -166,7 +166,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run ``sihd_tune``; returns the exit code."""
     args = parse_args(argv)
     from sihd_ros.bags.reader import BagError
-    from sihd_ros.bags.writer import OutputExistsError
+    from sihd_ros.output import OutputExistsError
     try:
         run(args)
     except ImportError as error:

@@ -61,11 +61,12 @@ from sihd_ros.analysis.smoother import smooth
 from sihd_ros.analysis.transients import find_steps
 from sihd_ros.analysis.windows import diop_window
 from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
-from sihd_ros.bags.selection import GROUND_TRUTH, read_joint_states
+from sihd_ros.bags.selection import read_joint_states
 from sihd_ros.estimation import backward_difference, Estimate
 from sihd_ros.estimation.compiled import jit
 from sihd_ros.estimation.noise import angle_noise, AngleNoise, without_repeats
 from sihd_ros.estimator import WinchEstimator
+from sihd_ros.messages.names import GROUND_TRUTH
 from sihd_ros.report_warnings import JOINT_ABSENT
 from sihd_ros.settings import EstimatorConfig
 from sihd_ros.tune.choices import DIOP_SPAN, HOLDOUT_SHARE

@@ -26,7 +26,7 @@ from sihd_ros.analysis.transients import Transient, transients
 from sihd_ros.estimation import Cascade, CascadeParams, Estimate
 from sihd_ros.estimation.domains import inside_shares
 from sihd_ros.estimation.kalman import angle_variance as kalman_angle_variance
-from sihd_ros.estimation.kalman import kalman, KalmanParams
+from sihd_ros.estimation.kalman import batch_kalman, KalmanParams
 from sihd_ros.tune.data import error_sums, noise_of, Recording
 
 Params = Union[CascadeParams, KalmanParams]
@@ -73,7 +73,7 @@ def run_method(recording: Recording, params: Params
         The estimate, and for SIHD-2 the (J, 2) inside-domain shares (else None).
     """
     if isinstance(params, KalmanParams):
-        return kalman(recording.angles, recording.steps, params, recording.reset), None
+        return batch_kalman(recording.angles, recording.steps, params, recording.reset), None
     parts = list(_threads().map(lambda joints: _cascade_part(recording, params, joints),
                                 _joint_groups(len(recording.joint_names))))
     estimate = Estimate(*(np.concatenate([getattr(e, key) for e, _ in parts], axis=1)

@@ -21,8 +21,8 @@ are the feasible trials at least as good, in every objective quantity, as the
 base set (eq. 32 unless ``--params`` says otherwise) and as the best feasible
 starting point (the base and the hand changes of :data:`HAND_POINTS`, tried
 first): the search may not trade one quantity's accuracy for the other's
-against a set already known. The chosen set is the least noisy admissible trial whose error is within
-``margin`` of the least.
+against a set already known. The chosen set is the least noisy admissible
+trial whose error is within ``margin`` of the least.
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
-from sihd_ros.bags.writer import TYPESTORE
+from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.replay.bag import Outputs, replay_bag
 from sihd_ros.replay.pipeline import ReplayOptions
 from sihd_ros.replay.report import Report

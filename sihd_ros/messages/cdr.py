@@ -16,6 +16,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+__all__ = ['CDR_LE', 'estimate_layouts', 'joint_state_layout', 'joint_trajectory_layout',
+           'Layout', 'RawMessages']
+
 #: CDR little-endian encapsulation header (XCDR1, as rclpy writes it).
 CDR_LE = b'\x00\x01\x00\x00'
 
@@ -25,7 +28,7 @@ class _Builder:
     """Appends CDR fields to a template and remembers where the variable parts are."""
 
     data: bytearray = field(default_factory=bytearray)
-    padding: list = field(default_factory=list)
+    padding: list[int] = field(default_factory=list)
 
     def align(self, size: int) -> None:
         # Writers need not zero alignment padding (rclpy leaves it as is).
