@@ -17,9 +17,11 @@ $(STAMP): setup.py constraints.txt
 	$(BIN)/pip install --quiet -c constraints.txt -e '.[ros,test,distributed]'
 	touch $@
 
-# Then the tests that compare floats made elsewhere or by another code path, again as on
-# a CPU without FMA, AVX2 or AVX-512 (tools/other_cpu.py), so that they fail here first.
+# mypy --strict over the package (setup.cfg [mypy]), the tests, then the tests that compare
+# floats made elsewhere or by another code path again, as on a CPU without FMA, AVX2 or
+# AVX-512 (tools/other_cpu.py), so that they fail here first.
 test: $(STAMP)
+	$(BIN)/python -m mypy
 	$(BIN)/python -m pytest -q -rs
 	$(BIN)/python tools/other_cpu.py $(BIN)/python -m pytest -q -rs -m cpu_sensitive -p no:cacheprovider
 
