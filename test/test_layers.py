@@ -58,3 +58,18 @@ def test_no_import_circle() -> None:
 
     for name in graph:
         visit(name, ())
+
+
+def test_the_node_imports_nothing_from_the_bag_modules() -> None:
+    reached = {m for m in imported(PACKAGE / 'node.py', top_level=False)
+               if m.startswith('sihd_ros.bags')}
+    assert not reached, f'node.py imports {reached}'
+
+
+def test_no_function_is_longer_than_80_lines() -> None:
+    long = [f'{path.relative_to(PACKAGE)}:{node.lineno} {node.name} ({length} lines)'
+            for path in PACKAGE.rglob('*.py')
+            for node in ast.walk(ast.parse(path.read_text()))
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+            and (length := node.end_lineno - node.lineno + 1) > 80]
+    assert not long, long
