@@ -30,6 +30,7 @@ def pareto(points: dict[str, list[Point]], fronts: dict[str, list[Point]],
            marks: dict[str, Point], min_smoothing: float, out: Path) -> Path:
     """Every trial, each method's front, eq. 32 and the chosen points, and the floor."""
     figure, axis = plt.subplots(figsize=(8, 5.5))
+    figure.subplots_adjust(left=0.1, right=0.97, bottom=0.14, top=0.94)
     for method, colour in (('sihd2', COLOURS['tuned']), ('kalman', COLOURS['kalman'])):
         label = 'SIHD-2' if method == 'sihd2' else 'Kalman'
         finite = [p for p in points[method] if np.isfinite(p.error) and p.noise > 0]
@@ -49,9 +50,9 @@ def pareto(points: dict[str, list[Point]], fronts: dict[str, list[Point]],
                      label=f'floor: smoothing ratio {min_smoothing:g}')
     axis.set_xscale('log')
     axis.set_yscale('log')
-    axis.set_xlabel('smoothing ratio normalised to 1 kHz (backward difference noise / '
+    axis.set_xlabel('smoothing ratio normalised to 1 kHz\n(backward difference noise / '
                     'estimate noise · (h/1 ms)^p, worst joint)')
-    axis.set_ylabel('steady error relative to eq. 32 (1 = paper)')
+    axis.set_ylabel('steady error relative to eq. 32 (worst quantity; 1 = paper)')
     axis.grid(alpha=0.3, which='both')
     axis.legend(fontsize=8, loc='best')
     axis.set_title('sihd_tune: error against smoothing, every trial')
@@ -75,6 +76,8 @@ def joint(result: BagResult, out: Path, j: int = 0, zoom: float = 1.5) -> Path:
     keys = [k for k in ('velocity', 'acceleration') if k in reference.values]
     figure, axes = plt.subplots(len(keys), 2, figsize=(14, 3.6 * len(keys)), squeeze=False,
                                 gridspec_kw={'width_ratios': (2, 1)})
+    figure.subplots_adjust(left=0.06, right=0.99, bottom=0.09 * 2 / len(keys),
+                           top=1 - 0.07 * 2 / len(keys), wspace=0.12, hspace=0.25)
     every = max(1, -(-reference.rows.size // PLOTTED))
     near = np.flatnonzero(np.abs(t_all - centre) <= zoom)
     for column, chosen in enumerate((np.arange(0, reference.rows.size, every), near)):
@@ -96,7 +99,7 @@ def joint(result: BagResult, out: Path, j: int = 0, zoom: float = 1.5) -> Path:
 
 
 def _save(figure: Figure, path: Path) -> Path:
-    figure.tight_layout()
+    # Margins set by hand: tight_layout measured every text box again (0.2 s a figure).
     figure.savefig(path, dpi=90)
     plt.close(figure)
     return path
