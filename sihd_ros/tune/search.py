@@ -126,7 +126,7 @@ class Dimension:
         kind: See :class:`Range`.
         key: Optuna's name of the sampled quantity.
         low, high: Its range (rate bounds applied).
-        of: The θ of a ``relative`` λ.
+        of: The θ of a ``relative`` λ or a ``ratio`` θb.
     """
 
     name: str
@@ -171,7 +171,7 @@ class Dimension:
 def dimensions(space: Mapping[str, Range], step: float) -> tuple[Dimension, ...]:
     """Return the sampled dimensions of a space at a median sample step ``step`` (s).
 
-    A ``relative`` λ comes after the θ it is sampled against.
+    A ``relative`` λ or ``ratio`` θb comes after the θ it is sampled against.
     """
     caps = {'rate': MAX_ONE_MINUS_THETA / step, 'bandwidth': math.pi / step}
     out = []
