@@ -30,9 +30,9 @@ from sihd_ros.estimation.kalman import batch_kalman, KalmanParams
 from sihd_ros.tune.data import error_sums, noise_of, Recording
 
 Params = Union[CascadeParams, KalmanParams]
-#: Step (s) the smoothing ratio is normalised to: CRAFT's 1 kHz.
 #: A smoothing ratio, or an array of them.
 Ratio = TypeVar('Ratio', float, np.ndarray)
+#: Step (s) the smoothing ratio is normalised to: CRAFT's 1 kHz.
 NORMAL_STEP = 1e-3
 #: Backward difference's noise over that of a filter of a fixed bandwidth
 #: grows as h^-p: white angle noise σ gives √2·σ/h (velocity) and √6·σ/h²
