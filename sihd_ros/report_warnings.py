@@ -1,19 +1,33 @@
 """Warnings of a report: when a figure means nothing, say so (replay and tuner alike).
 
-A warning is a stable ``code`` for programs and a ``message`` for people. The
-tools list them in ``report.json`` (``warnings``), at the top of
-``report.md`` and on stderr.
+A warning is a stable ``code`` for programs, a ``message`` for people and a
+``where``: what it concerns, or None for the whole run. The tools list them
+in ``report.json`` (``warnings``, each :meth:`ReportWarning.as_json`), at the
+top of ``report.md`` and on stderr.
+
+``where`` is one short phrase, by convention one of ``bag PATH``, ``topic
+NAME``, ``joint NAME`` / ``joints A, B``, ``joint NAME QUANTITY`` (or several,
+``; ``-separated) and ``window START–END s``; a program may show it but
+should key on ``code``. The codes below are stable: a code is never renamed
+or reused for another meaning (:data:`CODES` says what each means).
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 import sys
-from typing import Iterable, Optional, TextIO
+from typing import Iterable, Optional, Sequence, TextIO
+
+__all__ = ['ANGLE_NOISE_FROM_RESOLUTION', 'CODES', 'DEGENERATE_PROJECTOR', 'DIOP_NOT_COVERED',
+           'FEW_UPDATES', 'JOINT_ABSENT', 'joints_where', 'LAG_UNDEFINED',
+           'MALFORMED_GROUND_TRUTH', 'markdown_lines', 'NO_MOTION', 'NO_REFERENCE',
+           'print_warnings', 'ReportWarning', 'SIGMA_WINDOW_IN_MOTION', 'SIGMA_WINDOW_MOVED',
+           'STALE_SAMPLES', 'TOO_SHORT', 'TRUNCATED_BAG', 'UNEVEN_SAMPLING', 'window_where']
 
 JOINT_ABSENT = 'joint_absent'
 STALE_SAMPLES = 'stale_samples'
 SIGMA_WINDOW_MOVED = 'sigma_window_moved'
+SIGMA_WINDOW_IN_MOTION = 'sigma_window_in_motion'
 DIOP_NOT_COVERED = 'diop_not_covered'
 LAG_UNDEFINED = 'lag_undefined'
 DEGENERATE_PROJECTOR = 'degenerate_projector'
@@ -28,21 +42,62 @@ NO_REFERENCE = 'no_reference'
 # The angle noise (the Kalman baseline's r) came from the encoder resolution.
 ANGLE_NOISE_FROM_RESOLUTION = 'angle_noise_from_resolution'
 
+#: What each code means (the documentation of the codes; a test checks every one is here).
+CODES = {
+    JOINT_ABSENT: 'a selected joint has no sample on the topic: the others are estimated',
+    STALE_SAMPLES: 'many samples repeat the previous position with a new stamp',
+    SIGMA_WINDOW_MOVED: "the recording does not cover the paper's 29–31 s: Table 1's σ "
+                        'window moved to its quietest span',
+    SIGMA_WINDOW_IN_MOTION: "Table 1's σ window is not at rest: its σ measure the motion "
+                            'too, not the noise alone',
+    DIOP_NOT_COVERED: "Diop et al.'s window does not fit the recording or the σ window: no "
+                      'Diop figure there',
+    LAG_UNDEFINED: 'a lag means nothing (at rest, too few samples, peak at the search limit)',
+    DEGENERATE_PROJECTOR: "SIHD-2's steps rarely fall in a stage's first projector domain: "
+                          'that stage barely updates',
+    UNEVEN_SAMPLING: 'the stamps are not on a uniform grid: Diop is fit on the real time axis',
+    TRUNCATED_BAG: 'the bag is damaged: what could be read was used',
+    MALFORMED_GROUND_TRUTH: 'ground-truth messages that do not decode were skipped',
+    NO_MOTION: 'the tuner leaves out a joint that does not move',
+    TOO_SHORT: 'the tuner leaves out a joint with too short a recording',
+    FEW_UPDATES: 'the tuner leaves out a joint whose position rarely changes',
+    NO_REFERENCE: 'the tuner leaves out a joint without a reference value',
+    ANGLE_NOISE_FROM_RESOLUTION: "the Kalman filter's angle noise came from the encoder "
+                                 'resolution, not from a measured noise',
+}
+
 
 @dataclass(frozen=True)
 class ReportWarning:
-    """One warning: a stable code and a sentence saying what and why."""
+    """One warning: a stable code, a sentence saying what and why, and what it concerns.
+
+    Attributes:
+        code: One of :data:`CODES`.
+        message: What was found and why it matters, for people.
+        where: What it concerns (see the module docstring), or None for the whole run.
+    """
 
     code: str
     message: str
+    where: Optional[str] = None
 
-    def as_dict(self) -> dict[str, str]:
-        """``{code, message}``, as ``report.json`` lists it."""
-        return asdict(self)
+    def as_json(self) -> dict[str, Optional[str]]:
+        """``{code, message, where}``, as ``report.json`` lists it."""
+        return {'code': self.code, 'message': self.message, 'where': self.where}
 
     def __str__(self) -> str:
         """``code: message``."""
         return f'{self.code}: {self.message}'
+
+
+def joints_where(names: Sequence[str]) -> str:
+    """``where`` of a warning about some joints: ``joint A`` or ``joints A, B``."""
+    return f'joint{"s" if len(names) > 1 else ""} {", ".join(names)}'
+
+
+def window_where(window: tuple[float, float]) -> str:
+    """``where`` of a warning about a time window: ``window 2.400–4.400 s``."""
+    return f'window {window[0]:.3f}–{window[1]:.3f} s'
 
 
 def print_warnings(program: str, warnings: Iterable[ReportWarning],

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 
-__all__ = ['ErrorSums', 'finite_std']
+__all__ = ['compared_rows', 'ErrorSums', 'finite_std']
 
 
 @dataclass
@@ -46,3 +46,14 @@ def finite_std(values: np.ndarray) -> Optional[float]:
     """Return the standard deviation of the finite values (Table 1's σ); None for under two."""
     finite = values[np.isfinite(values)]
     return float(np.std(finite)) if finite.size > 1 else None
+
+
+def compared_rows(reference: np.ndarray, estimates: Sequence[np.ndarray]) -> np.ndarray:
+    """(T, J) bool: where ``reference`` and every one of ``estimates`` (T, J each) are finite.
+
+    Methods compared on these rows only are scored on the same samples.
+    """
+    common: np.ndarray = np.isfinite(reference)
+    for values in estimates:
+        common &= np.isfinite(values)
+    return common

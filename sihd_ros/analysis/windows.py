@@ -4,18 +4,21 @@ The paper's windows are given for CRAFT at 1 kHz over a run of more than a
 minute: Diop over 2000 samples (2 s), Table 1's σ over 29–31 s. Other robots
 sample at other rates and record shorter runs, so the Diop window is a time
 span and the σ window moves into the recording when it does not cover the
-paper's.
+paper's. Table 1's σ are the noise only where the joints rest:
+:func:`window_motion` says when the window is motion.
 """
 
 from __future__ import annotations
 
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 
-from sihd_ros.report_warnings import ReportWarning, SIGMA_WINDOW_MOVED
+from sihd_ros.analysis.rest import at_rest, REST_SPEED
+from sihd_ros.report_warnings import (ReportWarning, SIGMA_WINDOW_IN_MOTION, SIGMA_WINDOW_MOVED,
+                                      window_where)
 
-__all__ = ['diop_window', 'PAPER_WINDOW', 'QUIET_GRID', 'sigma_window']
+__all__ = ['diop_window', 'PAPER_WINDOW', 'QUIET_GRID', 'sigma_window', 'window_motion']
 
 #: Table 1's window (s from the first stamp).
 PAPER_WINDOW = (29.0, 31.0)
@@ -71,7 +74,8 @@ def sigma_window(seconds: np.ndarray, angles: np.ndarray,
         f"the recording ({end:.3g} s) does not cover the paper's "
         f'{PAPER_WINDOW[0]:g}–{PAPER_WINDOW[1]:g} s: σ is taken over '
         f'{window[0]:.3f}–{window[1]:.3f} s, its quietest span of that length (least '
-        'summed standard deviation of the joint angles); --window sets it'))
+        'summed standard deviation of the joint angles); --window sets it'),
+        window_where(window))
 
 
 def _quietest(seconds: np.ndarray, angles: np.ndarray, length: float,
@@ -93,3 +97,35 @@ def _quietest(seconds: np.ndarray, angles: np.ndarray, length: float,
             scores[i] = np.nanstd(span, axis=0).sum()
     best = float(starts[int(np.argmin(scores))])
     return round(best, 9), round(best + length, 9)
+
+
+def window_motion(window: tuple[float, float], names: Sequence[str], velocity: np.ndarray
+                  ) -> Optional[ReportWarning]:
+    """Return a ``sigma_window_in_motion`` warning when a joint moves in Table 1's σ window.
+
+    A joint moves there unless its reference velocity stays at rest throughout
+    (:func:`~sihd_ros.analysis.rest.at_rest`). The reference is Diop et al.'s
+    centred velocity: the smoothest the replay has (a drive's own velocity is
+    too noisy at rest: ±0.34 rad/s on a still DFKI pendulum). A joint without a
+    finite reference value there is not judged (``diop_not_covered`` says so).
+
+    Args:
+        window: The σ window (s).
+        names: The joints, in column order.
+        velocity: (W, J) the reference velocity at the window's rows.
+    """
+    moving = []
+    for j, name in enumerate(names):
+        speed = np.abs(velocity[:, j])
+        speed = speed[np.isfinite(speed)]
+        if speed.size and not at_rest(speed):
+            moving.append(f'{name} {float(speed.max()):.3g} rad/s '
+                          f'({(speed >= REST_SPEED).mean():.0%} of the window)')
+    if not moving:
+        return None
+    return ReportWarning(SIGMA_WINDOW_IN_MOTION, (
+        f"Table 1's σ window {window[0]:.3f}–{window[1]:.3f} s is not at rest: Diop's velocity "
+        f'there reaches {", ".join(moving)} (at rest: below {REST_SPEED:g} rad/s throughout); '
+        "σ there measures the motion as well as the noise, and does not compare methods' "
+        'noise; --window START END sets a window where the robot rests'),
+        window_where(window))

@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Callable, Optional, TYPE_CHECKING
 
 from sihd_ros.options import AUTO
-from sihd_ros.report_warnings import (JOINT_ABSENT, MALFORMED_GROUND_TRUTH, ReportWarning,
-                                      TRUNCATED_BAG)
+from sihd_ros.report_warnings import (JOINT_ABSENT, joints_where, MALFORMED_GROUND_TRUTH,
+                                      ReportWarning, TRUNCATED_BAG)
 
 if TYPE_CHECKING:  # numpy, rosbags and numba load when a bag is read
     from sihd_ros.bags.reader import GroundTruth, JointStates
@@ -73,20 +73,21 @@ def read_joint_states(path: Path, topic: str, config: EstimatorConfig,
     present = np.isfinite(states.motor_angles).any(axis=0)
     warnings = []
     if states.recovered is not None:
-        warnings.append(ReportWarning(TRUNCATED_BAG, states.recovered.summary(topic)))
+        warnings.append(ReportWarning(TRUNCATED_BAG, states.recovered.summary(topic),
+                                      f'bag {path}'))
     if states.rejected.get(MALFORMED_TRUTH):
         rest = ('the ground-truth figures use the others' if truth is not None
                 else 'none decodes, so there are no ground-truth figures')
         warnings.append(ReportWarning(MALFORMED_GROUND_TRUTH, (
             f'{states.rejected[MALFORMED_TRUTH]} messages of {truth_topic} do not decode: '
-            f'skipped; {rest}')))
+            f'skipped; {rest}'), f'topic {truth_topic}'))
     if not present.all():
         absent = [n for n, p in zip(states.joint_names, present) if not p]
         kept = tuple(n for n, p in zip(states.joint_names, present) if p)
         warnings.append(ReportWarning(JOINT_ABSENT, (
             f'{", ".join(absent)}: no sample on {topic} in {states.messages} messages '
             f'(the topic has {", ".join(states.bag_joint_names)}); estimating the other '
-            f'{len(kept)}: {", ".join(kept)}')))
+            f'{len(kept)}: {", ".join(kept)}'), joints_where(absent)))
         velocities = states.motor_velocities
         states = dataclasses.replace(
             states, joint_names=kept, motor_angles=states.motor_angles[:, present],

@@ -115,7 +115,8 @@ def replay_config(params: Optional[Path], overrides: Sequence[tuple[str, Any]] =
 
 def replay_bag(bag: Path, config: EstimatorConfig, options: ReplayOptions = ReplayOptions(),
                outputs: Outputs = Outputs(), source: Source = Source(),
-               note: Optional[Callable[[str], None]] = None) -> BagReplay:
+               note: Optional[Callable[[str], None]] = None,
+               params_file: Optional[Path] = None) -> BagReplay:
     """Replay one bag with ``config`` and write every output.
 
     Args:
@@ -125,6 +126,8 @@ def replay_bag(bag: Path, config: EstimatorConfig, options: ReplayOptions = Repl
         outputs: What to write, and where.
         source: The topic and joints to read.
         note: Called with each note on the joints chosen, as it is found.
+        params_file: The parameter file ``config`` was read from (named in the
+            report: the Kalman column's source, the next step's command).
 
     Raises:
         BagError: The bag or topic cannot be read.
@@ -157,7 +160,8 @@ def replay_bag(bag: Path, config: EstimatorConfig, options: ReplayOptions = Repl
             advance = stack.enter_context(progress_bar(
                 'estimating', total=states.stamps_ns.size, unit='sample', enabled=bars))
             data = replay(states, truth, config, options, sinks, advance)
-        report = build_report(states, data, config, options, str(bag), selection.warnings)
+        report = build_report(states, data, config, options, str(bag), selection.warnings,
+                              source.topic, params_file)
         (staging / 'report.json').write_text(json.dumps(report.as_json(), indent=2) + '\n')
         (staging / 'report.md').write_text(markdown(report))
         figures: list[Path] = []

@@ -35,13 +35,15 @@ class BagJob:
     """How every bag is replayed (:func:`~sihd_ros.replay.bag.replay_bag`'s arguments).
 
     ``outputs.directory`` is the folder of one bag; :func:`replay_many` gives
-    each bag its own under its root.
+    each bag its own under its root. ``params`` is the file ``config`` was
+    read from, if any.
     """
 
     config: EstimatorConfig
     options: ReplayOptions
     outputs: Outputs
     source: Source
+    params: Optional[Path] = None
 
 
 BAG_SUFFIXES = ('.mcap', '.bag')
@@ -102,7 +104,7 @@ def replay_one(job: BagJob, bag: Path, out: Path) -> dict[str, Any]:
     outputs = dataclasses.replace(job.outputs, directory=out, progress=False)
     try:
         result = replay_bag(bag, job.config, job.options, outputs, job.source,
-                            lambda note: messages.append(f'sihd_replay: {note}'))
+                            lambda note: messages.append(f'sihd_replay: {note}'), job.params)
         messages += [f'sihd_replay: warning: {w}' for w in result.report.warnings]
         entry.update(status='ok', **bag_summary(result.report))
     except EXPECTED_ERRORS as error:
@@ -126,7 +128,7 @@ def bag_summary(report: Report) -> dict[str, Any]:
         if entry.ground_truth_rmse is not None:
             joints[name]['ground_truth_rmse'] = entry.ground_truth_rmse
     return {'duration_s': info.duration_s, 'rate_hz': info.rate_hz,
-            'samples': info.samples, 'warnings': [w.as_dict() for w in report.warnings],
+            'samples': info.samples, 'warnings': [w.as_json() for w in report.warnings],
             'joints': joints}
 
 

@@ -60,7 +60,8 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         f'{", ".join(METHODS)} (default: all; {", ".join(REQUIRED)} and the '
                         "node's estimator always run). kalman: the constant-acceleration "
                         "Kalman filter with the node's kalman.jerk_density and "
-                        'kalman.angle_variance of --params')
+                        'kalman.angle_variance of --params (untuned defaults without; '
+                        'the report says which)')
     parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
     parser.add_argument('--csv', action='store_true', help='also write estimates.csv')
     return parser.parse_args(argv)
@@ -83,7 +84,7 @@ def job_of(args: argparse.Namespace) -> BagJob:
                             args.diop_degree, args.diop_at, args.diop_span, methods)
     return BagJob(config, options,
                   Outputs(args.out, args.force, args.csv, not args.no_plots),
-                  Source(args.topic, args.joints))
+                  Source(args.topic, args.joints), args.params)
 
 
 def run(bag: Path, job: BagJob) -> Path:
@@ -91,7 +92,7 @@ def run(bag: Path, job: BagJob) -> Path:
     from sihd_ros.replay.bag import print_result, replay_bag
 
     result = replay_bag(bag, job.config, job.options, job.outputs, job.source,
-                        lambda note: print(f'sihd_replay: {note}', file=sys.stderr))
+                        lambda note: print(f'sihd_replay: {note}', file=sys.stderr), job.params)
     print_result(result)
     return result.directory
 

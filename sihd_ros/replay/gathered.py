@@ -13,14 +13,16 @@ from typing import Optional
 
 import numpy as np
 
-from sihd_ros.analysis.errors import ErrorSums, finite_std
+from sihd_ros.analysis.errors import compared_rows, ErrorSums, finite_std
 from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.analysis.sampling import Sampling
+from sihd_ros.analysis.windows import window_motion
 from sihd_ros.bags.reader import GroundTruth
 from sihd_ros.estimation.cascade import Estimate
+from sihd_ros.report_warnings import ReportWarning
 
-__all__ = ['AgreementSums', 'Block', 'Plan', 'Series', 'SigmaSamples', 'Timeline', 'Trace',
-           'TraceBuilder', 'TruthComparison', 'WindowSamples']
+__all__ = ['AgreementSums', 'Block', 'DriveComparison', 'Plan', 'Series', 'SigmaSamples',
+           'Timeline', 'Trace', 'TraceBuilder', 'TruthComparison', 'WindowSamples']
 
 #: Rows kept for plots and the lag estimate, at most, per joint.
 DECIMATED_ROWS = 200_000
@@ -53,6 +55,15 @@ class Plan:
     rows: int
     every: int
     truth_every: int
+
+    @property
+    def compared_methods(self) -> tuple[str, ...]:
+        """Methods whose estimate a row needs to be compared with the drive's velocity.
+
+        Every method, but Diop when the recording is shorter than its window
+        (no Diop estimate at all: ``diop_not_covered``).
+        """
+        return tuple(m for m in self.methods if m != 'diop' or self.rows > self.diop_window)
 
 
 @dataclass(frozen=True)
@@ -122,6 +133,8 @@ class Trace:
         methods: Each method's estimates there.
         truth_seconds: (G,) times of the kept ground-truth samples (empty without).
         truth_errors: By method, estimate − ground truth there (empty without).
+        drive_velocity: (T, J) the drive's measured velocity (output shaft) at
+            the kept rows; None when the JointState has no velocity.
     """
 
     seconds: np.ndarray
@@ -129,6 +142,13 @@ class Trace:
     methods: dict[str, Series]
     truth_seconds: np.ndarray
     truth_errors: dict[str, Series]
+    drive_velocity: Optional[np.ndarray] = None
+
+    def drive_compared(self, methods: tuple[str, ...]) -> np.ndarray:
+        """(T, J) bool, kept rows where the drive's velocity and each of ``methods`` have one."""
+        assert self.drive_velocity is not None
+        return compared_rows(self.drive_velocity,
+                             [self.methods[m].velocity for m in methods])
 
 
 class _Chunks:
@@ -175,10 +195,13 @@ class _MethodChunks:
 class TraceBuilder:
     """Keeps every ``plan.every``-th row of each block (and of the truth comparison)."""
 
-    def __init__(self, plan: Plan, seconds: np.ndarray) -> None:
+    def __init__(self, plan: Plan, seconds: np.ndarray,
+                 drive_velocity: Optional[np.ndarray] = None) -> None:
         joints = len(plan.joint_names)
         self.plan = plan
         self.seconds = seconds
+        self.drive_velocity = drive_velocity
+        self._drive = _Chunks(joints)
         self._seconds = _Chunks(0)
         self._angle = _Chunks(joints)
         shown = dict.fromkeys((plan.node_method, 'sihd2'))  # the others' angles: not shown
@@ -192,6 +215,8 @@ class TraceBuilder:
         kept = kept[kept % self.plan.every == 0] - block.start
         self._seconds.add(self.seconds[block.rows][kept])
         self._angle.add(block.angles[kept])
+        if self.drive_velocity is not None:
+            self._drive.add(self.drive_velocity[block.rows][kept])
         for method, estimate in block.estimates.items():
             self._methods[method].add(estimate, kept)
 
@@ -201,15 +226,20 @@ class TraceBuilder:
                   if chunks.quantities['velocity'].parts}
         return Trace(self._seconds.joined(), self._angle.joined(),
                      {m: chunks.series() for m, chunks in self._methods.items()},
-                     self.truth_seconds.joined(), errors)
+                     self.truth_seconds.joined(), errors,
+                     None if self.drive_velocity is None else self._drive.joined())
 
 
 @dataclass(frozen=True)
 class SigmaSamples:
-    """Table 1's figures: σ in the window per quantity, method and joint, and its row count."""
+    """Table 1's figures: σ in the window per quantity, method and joint, and its row count.
+
+    ``motion`` warns when a joint moves in the window (:func:`window_motion`).
+    """
 
     sigma: dict[str, dict[str, list[Optional[float]]]]
     samples: int
+    motion: Optional[ReportWarning] = None
 
 
 class WindowSamples:
@@ -237,8 +267,11 @@ class WindowSamples:
                 values = np.concatenate(self.values[(key, method)])
                 sigma[key][method] = [finite_std(values[:, j])
                                       for j in range(values.shape[1])]
-        return SigmaSamples(sigma, int(np.concatenate(self.values[('velocity', 'sihd2')])
-                                       .shape[0]))
+        samples = int(np.concatenate(self.values[('velocity', 'sihd2')]).shape[0])
+        reference = np.concatenate(self.values[('velocity', 'diop')])
+        plan = self.plan
+        return SigmaSamples(sigma, samples,
+                            window_motion(plan.sigma_window, plan.joint_names, reference))
 
 
 @dataclass
@@ -291,3 +324,33 @@ class TruthComparison:
         """(J,) RMSE per quantity and method."""
         return {key: {m: self.sums[(key, m)].rmse() for m in self.plan.methods}
                 for key in QUANTITIES}
+
+
+class DriveComparison:
+    """Each method's velocity against the drive's measured one (the JointState velocity).
+
+    Over the rows where the drive's velocity and every method of
+    :attr:`Plan.compared_methods` have a value (:func:`compared_rows`), so
+    that every method is scored on the same samples: Diop's half windows at
+    the ends, backward difference's first row and skipped samples count for
+    none.
+    """
+
+    def __init__(self, plan: Plan, drive_velocity: np.ndarray) -> None:
+        self.plan = plan
+        self.drive_velocity = drive_velocity
+        self.sums = {m: ErrorSums.zeros(len(plan.joint_names)) for m in plan.methods}
+
+    def add(self, block: Block) -> None:
+        """Add the block's velocity errors at its compared rows."""
+        reference = self.drive_velocity[block.rows]
+        estimates = block.estimates
+        common = compared_rows(reference, [estimates[m].velocity
+                                           for m in self.plan.compared_methods])
+        for method, sums in self.sums.items():
+            sums.add(np.where(common, estimates[method].velocity - reference, np.nan))
+
+    def samples(self) -> np.ndarray:
+        """(J,) compared rows per joint."""
+        counts: np.ndarray = self.sums[self.plan.compared_methods[0]].count.copy()
+        return counts

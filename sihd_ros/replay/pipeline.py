@@ -20,8 +20,8 @@ from sihd_ros.analysis.sampling import row_times_ns, Sampling
 from sihd_ros.analysis.windows import diop_window, sigma_window
 from sihd_ros.bags.reader import GroundTruth, JointStates
 from sihd_ros.estimation.diop import EVALUATION_POINTS, window_offset
-from sihd_ros.replay.gathered import (AgreementSums, Block, DECIMATED_ROWS, Plan,
-                                      SigmaSamples, Timeline, Trace, TraceBuilder,
+from sihd_ros.replay.gathered import (AgreementSums, Block, DECIMATED_ROWS, DriveComparison,
+                                      Plan, SigmaSamples, Timeline, Trace, TraceBuilder,
                                       TruthComparison, WindowSamples)
 from sihd_ros.replay.methods import METHODS, REQUIRED
 from sihd_ros.replay.sinks import Sink
@@ -92,6 +92,8 @@ class Replayed:
         trace: The decimated series.
         counts: What the node's estimator counted.
         warnings: Warnings found while planning (the σ window moved).
+        drive: Each method against the drive's measured velocity; None when
+            the JointState has no velocity.
     """
 
     plan: Plan
@@ -101,6 +103,7 @@ class Replayed:
     trace: Trace
     counts: EstimatorCounts
     warnings: tuple[ReportWarning, ...]
+    drive: Optional[DriveComparison] = None
 
 
 def plan_replay(states: JointStates, config: EstimatorConfig, options: ReplayOptions,
@@ -171,13 +174,17 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
     """
     truth_rows = _truth_rows(states, truth)
     plan, timeline, warnings = plan_replay(states, config, options, truth_rows.size)
-    trace = TraceBuilder(plan, timeline.seconds)
+    measured = states.motor_velocities
+    drive_velocity = None if measured is None else measured / config.gear_ratio
+    trace = TraceBuilder(plan, timeline.seconds, drive_velocity)
     window = WindowSamples(plan, timeline.seconds)
     agreement = AgreementSums.of(plan)
     compared = None if truth is None else TruthComparison(plan, truth, truth_rows,
                                                           timeline.seconds, trace)
+    drive = None if drive_velocity is None else DriveComparison(plan, drive_velocity)
     takers: list[Callable[[Block], None]] = [window.add, agreement.add, trace.add]
     takers += [] if compared is None else [compared.add]
+    takers += [] if drive is None else [drive.add]
     takers += [sink.write for sink in sinks]
     with EstimateSource(states, config, plan, timeline, options.diop_degree,
                         options.diop_at) as source:
@@ -189,4 +196,4 @@ def replay(states: JointStates, truth: Optional[GroundTruth], config: EstimatorC
     for sink in sinks:
         sink.finish()
     return Replayed(plan, window.finish(), agreement, None if compared is None
-                    else compared.rmse(), trace.finish(), source.counts(), warnings)
+                    else compared.rmse(), trace.finish(), source.counts(), warnings, drive)

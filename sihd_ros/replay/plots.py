@@ -1,4 +1,8 @@
-"""Figures of the replay (PNG): the paper's Fig. 4–7 and the ground-truth errors."""
+"""Figures of the replay (PNG): the paper's Fig. 4–7 and the errors.
+
+The errors are against the ground truth (simulated bags) and against the
+drive's velocity (when the JointState carries one).
+"""
 
 from __future__ import annotations
 
@@ -14,6 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sihd_ros.messages.names import NODE_ESTIMATES  # noqa: E402
+from sihd_ros.replay.comparisons import DRIVE_VELOCITY  # noqa: E402
 from sihd_ros.replay.gathered import Series  # noqa: E402
 from sihd_ros.replay.pipeline import Replayed  # noqa: E402
 
@@ -81,8 +86,17 @@ def all_joints(data: Replayed, out: Path) -> list[Path]:
     return paths
 
 
+def _drive_line(axis: Axes, data: Replayed, j: int) -> None:
+    """Draw the drive's velocity of joint ``j`` under the estimates (nothing without one)."""
+    drive = data.trace.drive_velocity
+    if drive is not None:
+        axis.plot(data.trace.seconds, drive[:, j], color='k', linewidth=0.5, alpha=0.6,
+                  label=f'{DRIVE_VELOCITY} (JointState)', zorder=1)
+        axis.legend(loc='upper right', fontsize=8)
+
+
 def one_joint(data: Replayed, out: Path, j: int = 0) -> Path:
-    """Fig. 6: one joint, SIHD-2 against Diop et al., the σ window marked."""
+    """Fig. 6: one joint, SIHD-2 against Diop et al. (and the drive), the σ window marked."""
     t = data.trace.seconds
     names, window = data.plan.joint_names, data.plan.sigma_window
     sihd2 = data.trace.methods['sihd2'].position
@@ -97,12 +111,14 @@ def one_joint(data: Replayed, out: Path, j: int = 0) -> Path:
                             (axes[2], 'acceleration', 'rad/s²')):
         _compare(axis, t, data.trace.methods, key, j)
         axis.set_ylabel(f'{key} ({unit})')
+    _drive_line(axes[1], data, j)
     axes[0].set_ylabel('angle (rad)')
     axes[-1].set_xlabel('time (s)')
     for axis in axes:
         _mark_window(axis, data)
-    axes[0].set_title(f'{names[j]}: SIHD-2 and Diop et al. '
-                      f'(σ window {window[0]:g}–{window[1]:g} s dashed)')
+    against = '' if data.trace.drive_velocity is None else f', {DRIVE_VELOCITY}'
+    axes[0].set_title(f'{names[j]}: SIHD-2, Diop et al. (smoothing){against}; '
+                      f'σ window {window[0]:.4g}–{window[1]:.4g} s dashed')
     return _save(figure, out / f'fig6_{names[j]}.png')
 
 
@@ -114,6 +130,7 @@ def backward_vs_sihd(data: Replayed, out: Path, j: int = 0) -> Path:
              ('backward_difference', 'sihd2'), 0.6)
     axis.set_xlabel('time (s)')
     axis.set_ylabel('velocity (rad/s)')
+    _drive_line(axis, data, j)
     axis.set_title(f'{name}: backward difference vs SIHD-2')
     return _save(figure, out / f'fig7_{name}_backward_difference.png')
 
@@ -133,6 +150,26 @@ def truth_errors(data: Replayed, out: Path, j: int = 0) -> Path:
     return _save(figure, out / f'errors_{name}.png')
 
 
+def drive_errors(data: Replayed, out: Path, j: int = 0) -> Path:
+    """Every method's velocity minus the drive's, on the compared rows of the report."""
+    trace, plan = data.trace, data.plan
+    assert trace.drive_velocity is not None
+    name = plan.joint_names[j]
+    common = trace.drive_compared(plan.compared_methods)[:, j]
+    figure, axis = plt.subplots(figsize=(10, 4))
+    for method in sorted(plan.methods, key=lambda m: m != 'backward_difference'):
+        error = trace.methods[method].velocity[:, j] - trace.drive_velocity[:, j]
+        axis.plot(trace.seconds, np.where(common, error, np.nan), color=COLOURS[method],
+                  linewidth=0.4 if method == 'backward_difference' else 0.7,
+                  label=LABELS[method])
+    axis.grid(alpha=0.3)
+    axis.legend(loc='upper right', fontsize=8)
+    axis.set_xlabel('time (s)')
+    axis.set_ylabel('velocity error (rad/s)')
+    axis.set_title(f'{name}: estimate − the {DRIVE_VELOCITY} (JointState velocity field)')
+    return _save(figure, out / f'drive_errors_{name}.png')
+
+
 def all_figures(data: Replayed, out: Path, has_truth: bool) -> list[Path]:
     """Write every figure into ``out``; returns their paths."""
     out.mkdir(parents=True, exist_ok=True)
@@ -140,4 +177,6 @@ def all_figures(data: Replayed, out: Path, has_truth: bool) -> list[Path]:
     paths += [one_joint(data, out), backward_vs_sihd(data, out)]
     if has_truth:
         paths.append(truth_errors(data, out))
+    if data.trace.drive_velocity is not None:
+        paths.append(drive_errors(data, out))
     return paths

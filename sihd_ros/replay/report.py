@@ -2,31 +2,34 @@
 
 :func:`build_report` turns what a replay gathered into a typed :class:`Report`;
 :meth:`Report.as_json` is the ``report.json`` document, :func:`markdown` the
-``report.md``.
+``report.md``. The comparisons are :mod:`~sihd_ros.replay.comparisons`; where
+the parameters come from and what to run next, :mod:`~sihd_ros.replay.guidance`.
 """
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 import dataclasses
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Optional, Sequence
 
 import numpy as np
 
-from sihd_ros.analysis.lag import estimate_lag, lag_caveat
 from sihd_ros.analysis.quantities import cell, json_number, QUANTITIES, UNITS
-from sihd_ros.analysis.rest import at_rest
 from sihd_ros.analysis.sampling import row_times_ns, STALE_WARN_SHARE, stamp_span
 from sihd_ros.bags.reader import JointStates
 from sihd_ros.estimation import timing
 from sihd_ros.estimation.domains import inside_shares, MIN_INSIDE_SHARE
-from sihd_ros.messages.names import NODE_ESTIMATES, NODE_STATES
+from sihd_ros.messages.names import JOINT_STATES, NODE_ESTIMATES, NODE_STATES
+from sihd_ros.replay.comparisons import (Agreement, comparison_lines, drive_agreements,
+                                         DriveAgreement, lag_step, sihd2_vs_diop)
+from sihd_ros.replay.guidance import kalman_source, KalmanSource, next_step, NextStep
 from sihd_ros.replay.methods import LABELS
 from sihd_ros.replay.pipeline import Replayed, ReplayOptions
-from sihd_ros.report_warnings import (DEGENERATE_PROJECTOR, DIOP_NOT_COVERED, LAG_UNDEFINED,
-                                      markdown_lines, ReportWarning, SIGMA_WINDOW_MOVED,
-                                      STALE_SAMPLES, UNEVEN_SAMPLING)
+from sihd_ros.report_warnings import (DEGENERATE_PROJECTOR, DIOP_NOT_COVERED, joints_where,
+                                      LAG_UNDEFINED, markdown_lines, ReportWarning,
+                                      SIGMA_WINDOW_MOVED, STALE_SAMPLES, UNEVEN_SAMPLING,
+                                      window_where)
 from sihd_ros.settings import EstimatorConfig
 
 __all__ = ['Agreement', 'build_report', 'InputSummary', 'JointReport', 'markdown',
@@ -34,15 +37,6 @@ __all__ = ['Agreement', 'build_report', 'InputSummary', 'JointReport', 'markdown
 
 #: Figures per quantity and method (None: no figure).
 ByMethod = dict[str, dict[str, Optional[float]]]
-
-
-@dataclass(frozen=True)
-class Agreement:
-    """SIHD-2 against Diop et al. for one joint and quantity (None: no figure)."""
-
-    rmse: Optional[float]
-    max_abs_difference: Optional[float]
-    lag_s: Optional[float]
 
 
 @dataclass(frozen=True)
@@ -55,12 +49,15 @@ class JointReport:
         inside_first_domain: Share of SIHD-2's steps inside each stage's first
             projector domain (``stage_1``, ``stage_2``).
         ground_truth_rmse: Per quantity and method; None without ground truth.
+        drive_velocity: Every method's velocity against the drive's measured
+            one (the JointState velocity); None when the bag has none.
     """
 
     sigma: ByMethod
     sihd2_vs_diop: dict[str, Agreement]
     inside_first_domain: dict[str, Optional[float]]
     ground_truth_rmse: Optional[ByMethod] = None
+    drive_velocity: Optional[DriveAgreement] = None
 
 
 @dataclass(frozen=True)
@@ -97,7 +94,11 @@ class InputSummary:
 
 @dataclass(frozen=True)
 class Report:
-    """A replay's report: ``report.json`` field for field (:meth:`as_json`)."""
+    """A replay's report: ``report.json`` field for field (:meth:`as_json`).
+
+    ``kalman_parameters`` says where the Kalman column's noise model comes
+    from; ``next_step`` what to run next.
+    """
 
     bag: str
     methods: tuple[str, ...]
@@ -111,13 +112,21 @@ class Report:
     parameters: dict[str, Any]
     input: InputSummary  # noqa: A003 - report.json's key
     joints: dict[str, JointReport]
+    kalman_parameters: KalmanSource
+    next_step: NextStep
 
     def as_json(self) -> dict[str, Any]:
-        """Return the ``report.json`` document (``ground_truth_rmse`` only with truth)."""
+        """Return the ``report.json`` document.
+
+        ``ground_truth_rmse`` only with truth, ``drive_velocity`` only with a
+        JointState velocity; each warning as :meth:`ReportWarning.as_json`.
+        """
         document = dataclasses.asdict(self)
+        document['warnings'] = [w.as_json() for w in self.warnings]
         for entry in document['joints'].values():
-            if entry['ground_truth_rmse'] is None:
-                del entry['ground_truth_rmse']
+            for key in ('ground_truth_rmse', 'drive_velocity'):
+                if entry[key] is None:
+                    del entry[key]
         return document
 
 
@@ -159,45 +168,8 @@ def input_summary(states: JointStates, data: Replayed, config: EstimatorConfig
         skip_stale=config.skip_stale)
 
 
-def lag_step(data: Replayed) -> float:
-    """Seconds per row of the decimated series: their mean step.
-
-    The series are every ``every``-th row: their mean step converts shifts in
-    rows to seconds (the median step is off by mean/median on uneven stamps).
-    """
-    seconds = data.trace.seconds
-    if seconds.size > 1 and seconds[-1] > seconds[0]:
-        return float(seconds[-1] - seconds[0]) / (seconds.size - 1)
-    return data.plan.diop_step * data.plan.every
-
-
-def _agreements(data: Replayed, step: float) -> tuple[list[dict[str, Agreement]], list[str]]:
-    """SIHD-2 vs Diop per joint and quantity, and why the lags that mean nothing do not."""
-    sihd2, diop = data.trace.methods['sihd2'], data.trace.methods['diop']
-    names = data.plan.joint_names
-    pairs = [(key, j) for j in range(len(names)) for key in QUANTITIES]
-    with ThreadPoolExecutor(2) as pool:  # numpy's FFTs release the GIL
-        lags = dict(zip(pairs, pool.map(lambda pair: estimate_lag(
-            sihd2.of(pair[0])[:, pair[1]], diop.of(pair[0])[:, pair[1]], step), pairs)))
-    agreements: list[dict[str, Agreement]] = []
-    undefined: list[str] = []
-    for j, name in enumerate(names):
-        resting = at_rest(diop.velocity[:, j])
-        agreements.append({})
-        for key in QUANTITIES:
-            sums, lag = data.agreement.sums[key], lags[(key, j)]
-            caveat = lag_caveat(sihd2.of(key)[:, j], diop.of(key)[:, j], lag, step, resting)
-            if caveat is not None:
-                undefined.append(f'{name} {key} ({caveat})')
-            agreements[j][key] = Agreement(
-                json_number(sums.rmse()[j]),
-                json_number(sums.largest[j]) if sums.count[j] else None,
-                None if caveat is not None else json_number(lag))
-    return agreements, undefined
-
-
-def _joints(data: Replayed, agreements: list[dict[str, Agreement]], shares: np.ndarray
-            ) -> dict[str, JointReport]:
+def _joints(data: Replayed, agreements: list[dict[str, Agreement]], shares: np.ndarray,
+            drive: Optional[list[DriveAgreement]]) -> dict[str, JointReport]:
     """Every joint's figures."""
     methods, truth = data.plan.methods, data.truth_rmse
     sigma = data.sigma.sigma
@@ -206,7 +178,8 @@ def _joints(data: Replayed, agreements: list[dict[str, Agreement]], shares: np.n
         agreements[j],
         {f'stage_{stage + 1}': json_number(shares[j, stage]) for stage in (0, 1)},
         None if truth is None else {key: {m: json_number(truth[key][m][j]) for m in methods}
-                                    for key in QUANTITIES})
+                                    for key in QUANTITIES},
+        None if drive is None else drive[j])
         for j, name in enumerate(data.plan.joint_names)}
 
 
@@ -228,7 +201,8 @@ def _parameters(data: Replayed, config: EstimatorConfig, options: ReplayOptions
 
 def build_report(states: JointStates, data: Replayed, config: EstimatorConfig,
                  options: ReplayOptions, bag: str,
-                 warnings: Sequence[ReportWarning] = ()) -> Report:
+                 warnings: Sequence[ReportWarning] = (), topic: str = JOINT_STATES,
+                 params_file: Optional[Path] = None) -> Report:
     """Build the whole report.
 
     Args:
@@ -239,13 +213,18 @@ def build_report(states: JointStates, data: Replayed, config: EstimatorConfig,
         bag: The bag's path, as given.
         warnings: Warnings found before the replay (reading, joints); the
             report's own follow them.
+        topic: The JointState topic read (for the next step's command).
+        params_file: The parameter file ``config`` was read from, if any.
     """
     step = lag_step(data)
     shares = inside_shares(data.counts.inside, data.counts.stepped)
-    agreements, undefined_lags = _agreements(data, step)
-    joints = _joints(data, agreements, shares)
+    agreements, undefined_lags = sihd2_vs_diop(data, step)
+    drive, undefined_drive_lags = drive_agreements(data, step)
+    joints = _joints(data, agreements, shares, drive)
     info = input_summary(states, data, config)
-    found = (*warnings, *data.warnings, *_findings(data, info, joints, shares, undefined_lags))
+    motion = () if data.sigma.motion is None else (data.sigma.motion,)
+    found = (*warnings, *data.warnings, *motion,
+             *_findings(data, info, joints, shares, undefined_lags + undefined_drive_lags))
     seconds = data.trace.seconds
     return Report(
         bag=bag, methods=data.plan.methods, node_estimator=data.plan.node_method,
@@ -255,11 +234,14 @@ def build_report(states: JointStates, data: Replayed, config: EstimatorConfig,
             else 'paper'),
         window_samples=data.sigma.samples, lag_resolution_s=step,
         duration_covered_s=json_number(seconds[-1] - seconds[0]) if seconds.size else None,
-        parameters=_parameters(data, config, options), input=info, joints=joints)
+        parameters=_parameters(data, config, options), input=info, joints=joints,
+        kalman_parameters=kalman_source(config, params_file),
+        next_step=next_step(bag, config, topic, params_file))
 
 
 def _findings(data: Replayed, info: InputSummary, joints: dict[str, JointReport],
-              shares: np.ndarray, undefined_lags: list[str]) -> list[ReportWarning]:
+              shares: np.ndarray, undefined_lags: list[tuple[str, str]]
+              ) -> list[ReportWarning]:
     """Return the warnings the replay's own figures call for."""
     found = []
     plan = data.plan
@@ -272,7 +254,8 @@ def _findings(data: Replayed, info: InputSummary, joints: dict[str, JointReport]
                   'steps over them')
         found.append(ReportWarning(STALE_SAMPLES, (
             f'samples repeat the previous position exactly with a new stamp ({what}), as when '
-            f'a driver publishes faster than its encoder updates; {action}')))
+            f'a driver publishes faster than its encoder updates; {action}'),
+            joints_where(list(stale))))
     sampling = plan.sampling
     if not sampling.uniform:
         found.append(ReportWarning(UNEVEN_SAMPLING, (
@@ -293,18 +276,22 @@ def _findings(data: Replayed, info: InputSummary, joints: dict[str, JointReport]
             f'no Diop estimate in the σ window {plan.sigma_window[0]:g}–'
             f'{plan.sigma_window[1]:g} s for '
             f'{", ".join(uncovered)}: its {plan.diop_window * plan.diop_step:.3g} s window '
-            'does not fit there; move --window or shorten --diop-span')))
+            'does not fit there; move --window or shorten --diop-span'),
+            f'{window_where(plan.sigma_window)}; {joints_where(uncovered)}'))
     if undefined_lags:
-        found.append(ReportWarning(LAG_UNDEFINED, (
-            'lag_s is null for ' + '; '.join(undefined_lags))))
-    degenerate = [f'{name} stage {stage + 1} {shares[j, stage]:.1%}'
+        found.append(ReportWarning(
+            LAG_UNDEFINED, 'lag_s is null for ' + '; '.join(f'{what} ({why})'
+                                                            for what, why in undefined_lags),
+            '; '.join(f'joint {what}' for what, _ in undefined_lags)))
+    degenerate = [(f'{name} stage {stage + 1}', shares[j, stage])
                   for j, name in enumerate(plan.joint_names) for stage in (0, 1)
                   if shares[j, stage] < MIN_INSIDE_SHARE]
     if degenerate:
         found.append(ReportWarning(DEGENERATE_PROJECTOR, (
             f'share of steps inside the first projector domain (E = 1) under '
-            f'{MIN_INSIDE_SHARE:.0%}: {", ".join(degenerate)}; z2 is then rarely updated and '
-            'the estimate stays near its start (check θ and λ for this rate)')))
+            f'{MIN_INSIDE_SHARE:.0%}: {", ".join(f"{w} {v:.1%}" for w, v in degenerate)}; z2 '
+            'is then rarely updated and the estimate stays near its start (check θ and λ '
+            'for this rate)'), '; '.join(f'joint {w}' for w, _ in degenerate)))
     return found
 
 
@@ -331,35 +318,22 @@ def node_topics_line(report: Report) -> str:
             'parameters publishes it.')
 
 
-def _comparison_lines(report: Report) -> list[str]:
-    """SIHD-2 vs Diop and, with ground truth, the RMSE against it."""
-    lines = ['', '## SIHD-2 vs Diop et al.', '',
-             '| joint | quantity | RMSE | max abs difference | lag (s) |',
-             '|---|---|---|---|---|']
-    for name, entry in report.joints.items():
-        for key in QUANTITIES:
-            a = entry.sihd2_vs_diop[key]
-            lines.append(f'| {name} | {key} ({UNITS[key]}) | {cell(a.rmse)} | '
-                         f'{cell(a.max_abs_difference)} | {cell(a.lag_s)} |')
-    if any(e.ground_truth_rmse is not None for e in report.joints.values()):
-        lines += ['', '## RMSE against ground truth', '',
-                  '| joint | quantity | ' + ' | '.join(LABELS[m] for m in report.methods)
-                  + ' |', '|---' * (2 + len(report.methods)) + '|']
-        for name, entry in report.joints.items():
-            truth = entry.ground_truth_rmse or {}
-            for key in QUANTITIES:
-                lines.append(f'| {name} | {key} ({UNITS[key]}) | '
-                             + ' | '.join(cell(truth[key][m]) for m in report.methods) + ' |')
-    return lines
-
-
 def markdown(report: Report) -> str:
     """``report.md``: the same content as readable tables, Table 1 first."""
     lines = [f'# sihd_replay report: {report.bag}', '', node_topics_line(report), '']
     lines += markdown_lines(report.warnings)
+    step = report.next_step
+    lines += ['## Next step', '', step.message, '', '    ' + step.ros2_run,
+              '', 'or, installed with pip:', '', '    ' + step.pip, '']
     lines += ['## Table 1', '']
     lines += table_1(report)
-    lines += _comparison_lines(report)
+    if 'kalman' in report.methods:
+        lines += ['', f'Kalman column: {report.kalman_parameters.note}.']
+    joints = report.joints
+    lines += comparison_lines({n: e.sihd2_vs_diop for n, e in joints.items()},
+                              {n: e.drive_velocity for n, e in joints.items()},
+                              {n: e.ground_truth_rmse for n, e in joints.items()},
+                              report.methods)
     info = report.input
     lines += ['', '## Input', '', '| item | value |', '|---|---|']
     for key in ('messages', 'samples', 'joint_samples', 'duration_s', 'rate_hz',

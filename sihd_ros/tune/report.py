@@ -251,7 +251,7 @@ def build_report(setup: dict[str, Any], params: dict[str, Any], chosen: dict[str
             'duration_s': float(result.recording.seconds[-1]),
             'scored_joints': scored_names(result.recording.joint_names,
                                           result.recording.usability),
-            'warnings': [w.as_dict() for w in result.recording.usability.warnings],
+            'warnings': [w.as_json() for w in result.recording.usability.warnings],
             'summary': {m: {k: json_number(v) for k, v in s.as_dict().items()}
                         for m, s in result.summary.items()},
             'reference_error': result.reference_error,
