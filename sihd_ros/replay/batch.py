@@ -3,7 +3,8 @@
 Each bag is replayed exactly as a single ``sihd_replay BAG --out DIR`` would,
 into its own output folder; a bag that fails is reported in the summary and
 the others go on. ``summary.json`` and ``summary.md`` gather, per bag and
-joint, the input duration and rate, warnings, σ (Table 1) and RMSE figures.
+joint, the input duration and rate, warnings, σ (Table 1), RMSE figures and
+the method closest to the drive's velocity (when the JointState has one).
 """
 
 from __future__ import annotations
@@ -127,6 +128,10 @@ def bag_summary(report: Report) -> dict[str, Any]:
         }
         if entry.ground_truth_rmse is not None:
             joints[name]['ground_truth_rmse'] = entry.ground_truth_rmse
+        drive = entry.drive_velocity
+        if drive is not None:
+            joints[name]['drive_velocity_rmse'] = {m: a.rmse for m, a in drive.methods.items()}
+            joints[name]['closest_to_drive_velocity'] = drive.closest
     return {'duration_s': info.duration_s, 'rate_hz': info.rate_hz,
             'samples': info.samples, 'warnings': [w.as_json() for w in report.warnings],
             'joints': joints}
@@ -152,14 +157,19 @@ def markdown(entries: Sequence[dict[str, Any]]) -> str:
     columns = [(key, method) for key in QUANTITIES for method in METHODS if method in ran]
     lines += ['', '## Per joint', '',
               '| bag | joint | ' + ' | '.join(f'σ {LABELS[m]} {k[:3]}.' for k, m in columns)
-              + ' | RMSE SIHD-2 vs Diop vel. | acc. | RMSE SIHD-2 vs truth vel. | acc. |',
-              '|---|---|' + '---|' * (len(columns) + 4)]
+              + ' | RMSE SIHD-2 vs Diop vel. | acc. | RMSE SIHD-2 vs truth vel. | acc. '
+              "| closest to the drive's vel. (RMSE) |",
+              '|---|---|' + '---|' * (len(columns) + 5)]
     for e in entries:
         for name, joint in e.get('joints', {}).items():
             truth = joint.get('ground_truth_rmse', {})
             cells = [cell(joint['sigma'][k].get(m)) for k, m in columns]
             cells += [cell(joint['sihd2_vs_diop_rmse'][k]) for k in QUANTITIES]
             cells += [cell(truth[k]['sihd2']) if truth else 'no truth' for k in QUANTITIES]
+            closest = joint.get('closest_to_drive_velocity')
+            cells.append('no velocity field' if 'drive_velocity_rmse' not in joint else
+                         '–' if closest is None else
+                         f'{LABELS[closest]} ({cell(joint["drive_velocity_rmse"][closest])})')
             lines.append(f'| {e["bag"]} | {name} | ' + ' | '.join(cells) + ' |')
     return '\n'.join(lines) + '\n'
 
