@@ -8,11 +8,15 @@ import numpy as np
 
 from sihd_ros.analysis.rest import REST_SPEED
 
-__all__ = ['estimate_lag', 'fft_length', 'lag_caveat', 'lag_correlation', 'lag_limit',
-           'MIN_OVERLAP']
+__all__ = ['CAUSAL_LEAD', 'estimate_lag', 'fft_length', 'lag_caveat', 'lag_correlation',
+           'lag_limit', 'MIN_OVERLAP']
 
 #: Fewest samples both series have, overall and at a shift, for a lag to be scored.
 MIN_OVERLAP = 16
+#: A causal estimate ahead of a measured reference by more than this (s, or that many
+#: steps when longer) is an alias: on a periodic motion the correlation also peaks a
+#: period away. A drive's own filtering may delay its velocity a little, hence the margin.
+CAUSAL_LEAD = (0.1, 10)
 
 
 def fft_length(n: int) -> int:
@@ -114,8 +118,13 @@ def lag_correlation(estimate: np.ndarray, reference: np.ndarray,
 
 
 def lag_caveat(estimate: np.ndarray, reference: np.ndarray, lag: Optional[float],
-               step: float, at_rest: bool, max_lag: float = 1.0) -> Optional[str]:
-    """Why ``lag`` (from :func:`estimate_lag`) means nothing, or None when it holds."""
+               step: float, at_rest: bool, max_lag: float = 1.0, *, causal: bool = False
+               ) -> Optional[str]:
+    """Why ``lag`` (from :func:`estimate_lag`) means nothing, or None when it holds.
+
+    ``causal``: the estimate uses no future sample and the reference is a
+    measurement, so a lead beyond :data:`CAUSAL_LEAD` is an alias.
+    """
     if at_rest:
         return f'at rest (|Diop velocity| < {REST_SPEED:g} rad/s throughout)'
     if lag is None:
@@ -123,4 +132,8 @@ def lag_caveat(estimate: np.ndarray, reference: np.ndarray, lag: Optional[float]
     limit = lag_limit(estimate.size, step, max_lag) * step
     if abs(lag) >= limit - 1e-9 * step:
         return f'the correlation peaks at the search limit (±{limit:g} s)'
+    lead = max(CAUSAL_LEAD[0], CAUSAL_LEAD[1] * step)
+    if causal and lag < -lead:
+        return (f'a causal estimate {-lag:.3g} s ahead of the measurement: the correlation '
+                'peaks at an alias (a periodic motion)')
     return None

@@ -121,7 +121,8 @@ def drive_agreements(data: Replayed, step: float
         methods = {}
         for m in plan.methods:
             sums = drive.sums[m]
-            caveat = lag_caveat(masked[(m, j)], reference[:, j], lags[(m, j)], step, resting)
+            caveat = lag_caveat(masked[(m, j)], reference[:, j], lags[(m, j)], step, resting,
+                                causal=m != 'diop')
             if caveat is not None:
                 undefined.append((f'{name} velocity, {LABELS[m]} vs the {DRIVE_VELOCITY}',
                                   caveat))

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from sihd_ros import report_warnings
+from sihd_ros.analysis.lag import lag_caveat
 from sihd_ros.analysis.windows import window_motion
 from sihd_ros.replay.cli import main
 from sihd_ros.report_warnings import CODES, SIGMA_WINDOW_IN_MOTION
@@ -193,3 +194,12 @@ def test_real_double_pendulum_against_its_drive(tmp_path) -> None:
         errors = {m: a['rmse'] for m, a in drive['methods'].items()}
         assert errors['diop'] > 2.0 and errors['diop'] > 10 * errors['backward_difference']
         assert drive['closest'] == min(errors, key=errors.get)
+
+
+def test_a_causal_lead_on_the_measurement_is_an_alias() -> None:
+    """HEBI's periodic swing gave SIHD-2 a 'lag' of −0.96 s behind its drive: refused."""
+    t = np.arange(2000) * 0.01
+    signal = np.sin(3 * t)
+    assert lag_caveat(signal, signal, -0.96, 0.01, False, causal=True) is not None
+    assert lag_caveat(signal, signal, -0.96, 0.01, False) is None
+    assert lag_caveat(signal, signal, -0.05, 0.01, False, causal=True) is None  # a drive filter
