@@ -22,6 +22,7 @@ $(STAMP): setup.py constraints.txt
 # AVX-512 (tools/other_cpu.py), so that they fail here first.
 test: $(STAMP)
 	$(BIN)/python -m mypy
+	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -q -rs
 	$(BIN)/python tools/other_cpu.py $(BIN)/python -m pytest -q -rs -m cpu_sensitive -p no:cacheprovider
 

@@ -52,6 +52,8 @@ setup(
             'pytest>=7',
             # make test type-checks the package (setup.cfg [mypy]).
             'mypy>=1.10',
+            # make test checks the layers (setup.cfg [importlinter]).
+            'import-linter>=2.1',
             'types-PyYAML',
             'types-tqdm',
             'rosdep>=0.25,<1',

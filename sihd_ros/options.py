@@ -10,12 +10,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from sihd_ros.bags.selection import AUTO
 from sihd_ros.messages.names import JOINT_STATES
 
 __all__ = ['add_joint_options', 'add_topic_option', 'AUTO', 'joint_list', 'setting_overrides']
-
-#: ``--joints`` value: the configured joints if the bag has any, else all of its joints.
-AUTO = 'auto'
 
 
 def joint_list(text: str) -> str | tuple[str, ...]:

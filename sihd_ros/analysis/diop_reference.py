@@ -15,8 +15,8 @@ from typing import Optional
 import numpy as np
 
 from sihd_ros.analysis.diop_settings import DIOP_AT, DIOP_DEGREE
-from sihd_ros.estimation.cascade import Estimate
 from sihd_ros.estimation.diop import diop_resampled, diop_uniform
+from sihd_ros.estimation.inputs import Estimate
 
 __all__ = ['fit_diop']
 

@@ -11,7 +11,6 @@ import dataclasses
 from pathlib import Path
 from typing import Callable, Optional, TYPE_CHECKING
 
-from sihd_ros.options import AUTO
 from sihd_ros.report_warnings import (JOINT_ABSENT, MALFORMED_GROUND_TRUTH, ReportWarning,
                                       TRUNCATED_BAG)
 
@@ -19,7 +18,10 @@ if TYPE_CHECKING:  # numpy, rosbags and numba load when a bag is read
     from sihd_ros.bags.reader import GroundTruth, JointStates
     from sihd_ros.settings import EstimatorConfig
 
-__all__ = ['read_joint_states', 'Selection']
+__all__ = ['AUTO', 'read_joint_states', 'Selection']
+
+#: ``--joints`` value: the configured joints if the bag has any, else all of its joints.
+AUTO = 'auto'
 
 
 @dataclasses.dataclass(frozen=True)

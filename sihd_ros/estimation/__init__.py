@@ -14,8 +14,9 @@ from typing import Any, TYPE_CHECKING
 
 if TYPE_CHECKING:  # the names as the type checker sees them; imported on first use
     from sihd_ros.estimation.backward import backward_difference
-    from sihd_ros.estimation.cascade import batch_cascade, Cascade, Estimate
+    from sihd_ros.estimation.cascade import batch_cascade, Cascade
     from sihd_ros.estimation.diop import diop_taps, diop_uniform
+    from sihd_ros.estimation.inputs import Estimate
     from sihd_ros.estimation.params import CascadeParams, PAPER_NAMES, StageParams
 
 __all__ = ['backward_difference', 'batch_cascade', 'Cascade', 'CascadeParams', 'diop_taps',
@@ -26,7 +27,7 @@ _MODULE_OF = {
     'backward_difference': 'backward',
     'batch_cascade': 'cascade',
     'Cascade': 'cascade',
-    'Estimate': 'cascade',
+    'Estimate': 'inputs',
     'diop_taps': 'diop',
     'diop_uniform': 'diop',
     'CascadeParams': 'params',

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sihd_ros.estimation.cascade import ArrayLike, Estimate
+from sihd_ros.estimation.inputs import ArrayLike, Estimate
 
 
 def backward_difference(y: ArrayLike, h: ArrayLike) -> Estimate:

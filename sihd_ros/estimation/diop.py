@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from sihd_ros.estimation.cascade import ArrayLike, Estimate
+from sihd_ros.estimation.inputs import ArrayLike, Estimate
 
 EVALUATION_POINTS = ('center', 'end')
 

@@ -25,8 +25,8 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from sihd_ros.estimation.arrays import BoolArray, Fields, FloatArray
-from sihd_ros.estimation.cascade import ArrayLike, block_inputs, Estimate
 from sihd_ros.estimation.compiled import jit
+from sihd_ros.estimation.inputs import ArrayLike, block_inputs, Estimate
 from sihd_ros.estimation.kalman_params import KalmanParams
 from sihd_ros.estimation.kernel import skip_sample
 from sihd_ros.estimation.noise import AngleNoise

@@ -3,7 +3,7 @@
 Shared by the bag reader (blocks of messages) and the live node (one message
 at a time): messages whose byte layout was seen before (same names, frame id
 and array lengths) are read with numpy; any other one is deserialised and
-mapped with :func:`~sihd_ros.estimator.map_joints`, and its layout learned.
+mapped with :func:`~sihd_ros.messages.mapping.map_joints`, and its layout learned.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 
-from sihd_ros.estimator import map_joints, NO_CONFIGURED_JOINT, NON_FINITE, UNDECODABLE
 from sihd_ros.messages.cdr import joint_state_layout, Layout, RawMessages
+from sihd_ros.messages.mapping import map_joints, NO_CONFIGURED_JOINT, NON_FINITE, UNDECODABLE
 from sihd_ros.messages.names import JOINT_STATE
 
 __all__ = ['JointStateDecoder', 'MAX_LAYOUTS']

@@ -17,7 +17,7 @@ from sihd_ros.analysis.errors import ErrorSums, finite_std
 from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.analysis.sampling import Sampling
 from sihd_ros.bags.reader import GroundTruth
-from sihd_ros.estimation.cascade import Estimate
+from sihd_ros.estimation.inputs import Estimate
 
 __all__ = ['AgreementSums', 'Block', 'Plan', 'Series', 'SigmaSamples', 'Timeline', 'Trace',
            'TraceBuilder', 'TruthComparison', 'WindowSamples']
