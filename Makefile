@@ -7,7 +7,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.setup-done
 
-.PHONY: setup test bench demo lint clean rosdep-check
+.PHONY: setup test test-fast bench demo lint clean rosdep-check
 
 setup: $(STAMP)
 
@@ -25,6 +25,12 @@ test: $(STAMP)
 	$(BIN)/lint-imports
 	$(BIN)/python -m pytest -q -rs
 	$(BIN)/python tools/other_cpu.py $(BIN)/python -m pytest -q -rs -m cpu_sensitive -p no:cacheprovider
+
+# The edit loop (about a minute here): the layers and every test not marked slow (no ROS
+# process, no colcon, no long tuning). make test stays everything, and it is what CI runs.
+test-fast: $(STAMP)
+	$(BIN)/lint-imports
+	$(BIN)/python -m pytest -q -rs -m 'not slow'
 
 bench: $(STAMP)
 	$(BIN)/python -m bench

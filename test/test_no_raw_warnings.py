@@ -17,6 +17,9 @@ import sys
 import numpy as np
 import pytest
 
+#: Runs processes, long searches or whole bags: make test only, not make test-fast.
+pytestmark = pytest.mark.slow
+
 BIN = Path(sys.executable).parent
 STRICT = [sys.executable, '-W', 'error', '-W', 'ignore::DeprecationWarning:lark.utils']
 #: What Python prints for a warning (``file:line: RuntimeWarning: …``) or an exception.

@@ -17,7 +17,7 @@ from sihd_ros.live import EstimateRecorder, spin_until
 from sihd_ros.settings import ESTIMATORS, SETTINGS
 import yaml
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from rosbags.highlevel import AnyReader
 
 from sihd_ros.bags.reader import read_bag
@@ -65,6 +66,7 @@ def node_topic(out) -> np.ndarray:
     return np.array([[p.positions, p.velocities, p.accelerations] for p in points])
 
 
+@pytest.mark.slow
 def test_estimator_kalman_puts_the_kalman_filter_on_the_node_topics(
         paper_bag, tmp_path) -> None:
     """The node topics carry what sihd_node with these parameters publishes: the filter.

@@ -14,6 +14,9 @@ from sihd_ros.estimation import batch_cascade, CascadeParams
 from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.replay.cli import main
 
+#: Runs processes, long searches or whole bags: make test only, not make test-fast.
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[2]
 NAMES = [f'winch_{i}' for i in range(1, 9)]
 

@@ -23,7 +23,7 @@ from sihd_ros.tune.data import prepare
 from sihd_ros.tune.objectives import evaluate
 
 # numpy's and Python's own warnings fail these tests: each condition is the tool's.
-pytestmark = pytest.mark.filterwarnings('error')
+pytestmark = [pytest.mark.filterwarnings('error'), pytest.mark.slow]
 
 BIN = Path(sys.executable).parent
 NAMES = [f'winch_{i}' for i in range(1, 9)]

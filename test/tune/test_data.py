@@ -35,6 +35,7 @@ def test_a_trial_is_the_node_estimator(faulty_bag) -> None:
     np.testing.assert_allclose(shares, node.cascade.inside_count / stepped[:, None])
 
 
+@pytest.mark.slow
 def test_truth_reference_rules(paper_bag) -> None:
     recording = prepare(paper_bag, '/joint_states', CONFIG, 'auto')
     reference = recording.reference
@@ -75,6 +76,7 @@ def test_errors_name_the_bag(paper_bag) -> None:
         prepare(paper_bag, '/joint_states', ghost, 'auto')
 
 
+@pytest.mark.slow
 def test_diop_reference_has_finite_noise_figures(paper_bag) -> None:
     """Diop is NaN over its half window at both ends: the moving averages must skip it."""
     recording = prepare(paper_bag, '/joint_states', CONFIG, 'diop')

@@ -19,6 +19,9 @@ import pytest
 
 from sihd_ros.tune.cli import main
 
+#: Runs processes, long searches or whole bags: make test only, not make test-fast.
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 _spec = importlib.util.spec_from_file_location('postgres_server',

@@ -38,6 +38,7 @@ def delayed_truth(recording, seconds: float) -> Estimate:
     return Estimate(*out)
 
 
+@pytest.mark.slow
 def test_a_lag_within_the_search_is_measured(recording) -> None:
     lags = joint_lags(recording, delayed_truth(recording, 0.2))
     for key in ('velocity', 'acceleration'):

@@ -20,6 +20,9 @@ from sihd_ros.tune.objectives import evaluate, normalised_smoothing
 from sihd_ros.tune.search import (dimensions, HAND_POINTS, KALMAN_SPACE, SIHD_SPACE, Task,
                                   with_values)
 
+#: Runs processes, long searches or whole bags: make test only, not make test-fast.
+pytestmark = pytest.mark.slow
+
 ROOT = Path(__file__).resolve().parents[2]
 REAL = ROOT / 'bags' / 'real'
 
