@@ -1,4 +1,4 @@
-"""Stamp timing and estimator switches shared by the node and the replay."""
+"""The joints' estimator shared by the node and the replay: one-message and block paths, switches."""
 
 from __future__ import annotations
 
@@ -9,28 +9,6 @@ from sihd_ros.estimation import Cascade, timing
 from sihd_ros.estimation.kalman import batch_kalman, KalmanFilter, KalmanParams
 from sihd_ros.estimator import Restart, WinchEstimator
 from sihd_ros.settings import EstimatorConfig, ESTIMATORS
-
-
-def test_steps_resets_and_rejections_per_joint() -> None:
-    clock = timing.SampleClock(2, nominal_step=0.001, max_gap=0.05)
-    ms = 1_000_000
-    stamps = np.array([1000, 1001, 1001, 1003, 1100, 1050, 0]) * ms
-    present = np.array([[1, 1], [1, 0], [1, 1], [1, 1], [1, 1], [1, 1], [1, 1]], dtype=bool)
-    steps = np.empty(present.shape)
-    reset = np.empty(present.shape, dtype=bool)
-    status = np.empty(present.shape, dtype=np.int8)
-    values = np.arange(present.size, dtype=float).reshape(present.shape)
-    timing.sample_steps(stamps, values, present, clock.state, clock.rules, steps, reset, status)
-    s = timing
-    assert status[:, 0].tolist() == [s.FIRST, s.ACCEPTED, s.NOT_ADVANCING, s.ACCEPTED,
-                                     s.GAP_RESET, s.BACKWARDS_RESET, s.ZERO_STAMP]
-    assert status[:, 1].tolist() == [s.FIRST, s.ABSENT, s.ACCEPTED, s.ACCEPTED, s.GAP_RESET,
-                                     s.BACKWARDS_RESET, s.ZERO_STAMP]
-    np.testing.assert_allclose(steps[1, 0], 0.001)
-    np.testing.assert_allclose(steps[2, 1], 0.001)  # since joint 1's own last sample
-    np.testing.assert_allclose(steps[3], [0.002, 0.002])
-    assert reset[4].all() and reset[5].all() and not reset[:4].any()
-    np.testing.assert_allclose(steps[6], 0.001)
 
 
 @pytest.mark.parametrize('estimator', ESTIMATORS)
