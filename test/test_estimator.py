@@ -1,4 +1,4 @@
-"""Message-to-joint mapping and stamp timing shared by the node and the replay."""
+"""The joints' estimator shared by the node and the replay: one-message and block paths, switches."""
 
 from __future__ import annotations
 
@@ -7,45 +7,8 @@ import pytest
 
 from sihd_ros.estimation import Cascade, timing
 from sihd_ros.estimation.kalman import batch_kalman, KalmanFilter, KalmanParams
-from sihd_ros.estimator import map_joints, Restart, WinchEstimator
+from sihd_ros.estimator import Restart, WinchEstimator
 from sihd_ros.settings import EstimatorConfig, ESTIMATORS
-
-INDEX = {'a': 0, 'b': 1, 'c': 2}
-
-
-def test_map_joints_reorders_ignores_unknown_and_rejects_malformed() -> None:
-    row = map_joints(INDEX, ['c', 'x', 'a'], [3.0, 9.0, 1.0])
-    np.testing.assert_array_equal(row.motor_angles, [1.0, np.nan, 3.0])
-    assert (row.rejected, row.unknown, row.non_finite) == (None, 1, 0)
-    assert map_joints(INDEX, [], []).rejected == 'empty'
-    assert map_joints(INDEX, ['a', 'b'], [1.0]).rejected == 'position_shorter_than_name'
-    assert map_joints(INDEX, ['a'], [1.0, 2.0]).rejected == 'position_longer_than_name'
-    assert map_joints(INDEX, ['a', 'a'], [1.0, 2.0]).rejected == 'duplicate_names'
-    assert map_joints(INDEX, ['x'], [1.0]).rejected == 'no_configured_joint'
-    row = map_joints(INDEX, ['a', 'b'], [np.inf, np.nan])
-    assert row.non_finite == 2 and np.isnan(row.motor_angles).all()
-
-
-def test_steps_resets_and_rejections_per_joint() -> None:
-    clock = timing.SampleClock(2, nominal_step=0.001, max_gap=0.05)
-    ms = 1_000_000
-    stamps = np.array([1000, 1001, 1001, 1003, 1100, 1050, 0]) * ms
-    present = np.array([[1, 1], [1, 0], [1, 1], [1, 1], [1, 1], [1, 1], [1, 1]], dtype=bool)
-    steps = np.empty(present.shape)
-    reset = np.empty(present.shape, dtype=bool)
-    status = np.empty(present.shape, dtype=np.int8)
-    values = np.arange(present.size, dtype=float).reshape(present.shape)
-    timing.sample_steps(stamps, values, present, clock.state, clock.rules, steps, reset, status)
-    s = timing
-    assert status[:, 0].tolist() == [s.FIRST, s.ACCEPTED, s.NOT_ADVANCING, s.ACCEPTED,
-                                     s.GAP_RESET, s.BACKWARDS_RESET, s.ZERO_STAMP]
-    assert status[:, 1].tolist() == [s.FIRST, s.ABSENT, s.ACCEPTED, s.ACCEPTED, s.GAP_RESET,
-                                     s.BACKWARDS_RESET, s.ZERO_STAMP]
-    np.testing.assert_allclose(steps[1, 0], 0.001)
-    np.testing.assert_allclose(steps[2, 1], 0.001)  # since joint 1's own last sample
-    np.testing.assert_allclose(steps[3], [0.002, 0.002])
-    assert reset[4].all() and reset[5].all() and not reset[:4].any()
-    np.testing.assert_allclose(steps[6], 0.001)
 
 
 @pytest.mark.parametrize('estimator', ESTIMATORS)

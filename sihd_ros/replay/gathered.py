@@ -18,7 +18,7 @@ from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.analysis.sampling import Sampling
 from sihd_ros.analysis.windows import window_motion
 from sihd_ros.bags.reader import GroundTruth
-from sihd_ros.estimation.cascade import Estimate
+from sihd_ros.estimation.inputs import Estimate
 from sihd_ros.report_warnings import ReportWarning
 
 __all__ = ['AgreementSums', 'Block', 'DriveComparison', 'Plan', 'Series', 'SigmaSamples',
