@@ -180,6 +180,7 @@ def test_a_bag_without_velocity_has_no_drive_figures(drive_bag, states_bag, tmp_
     assert not list((out / 'figures').glob('drive_errors_*'))
 
 
+@pytest.mark.slow
 def test_real_double_pendulum_against_its_drive(tmp_path) -> None:
     """Issue 26 #4 on the DFKI double pendulum: the 2-s Diop is ~3 rad/s off the drive."""
     bag = ROOT / 'bags' / 'real' / 'dfki_double_pendulum_A0_sysid04'
