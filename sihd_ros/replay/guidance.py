@@ -87,14 +87,21 @@ def _tune_output(bag: str) -> str:
 
 def _tune_arguments(bag: str, config: EstimatorConfig, topic: str,
                     params_file: Optional[Path]) -> list[str]:
-    """``sihd_tune``'s arguments for this bag, with the joints and gear ratio replayed."""
+    """``sihd_tune``'s arguments for this bag, with the joints and gear ratio replayed.
+
+    Joints and gear ratio are given when they are not the defaults, also with
+    ``--params``: they may have come from ``--joints`` or ``--gear-ratio``.
+    """
     arguments = [bag, '--out', _tune_output(bag)]
     if topic != JOINT_STATES:
         arguments += ['--topic', topic]
     if params_file is not None:
         arguments += ['--params', str(params_file)]
-    arguments += ['--joints', ','.join(config.joint_names), '--gear-ratio',
-                  f'{config.gear_ratio:g}']
+    # The settings sihd_tune would not take from its defaults (or from --params).
+    if tuple(config.joint_names) != tuple(BY_NAME['joint_names'].default):
+        arguments += ['--joints', ','.join(config.joint_names)]
+    if config.gear_ratio != BY_NAME['gear_ratio'].default:
+        arguments += ['--gear-ratio', f'{config.gear_ratio:g}']
     if config.skip_stale:
         arguments.append('--skip-stale')
     return arguments
@@ -106,8 +113,8 @@ def next_step(bag: str, config: EstimatorConfig, topic: str = JOINT_STATES,
     arguments = shlex.join(_tune_arguments(bag, config, topic, params_file))
     if config.params == CascadeParams.paper():
         why = ("SIHD-2 ran eq. 32, the paper's parameters: CRAFT's setting (winches at "
-               "1 kHz, gear ratio 8), not this robot's. On another robot, fit SIHD-2 and the "
-               'Kalman filter to it with sihd_tune, then replay with --params '
+               '1 kHz, gear ratio 8). On another robot, fit SIHD-2 and the Kalman filter to '
+               'it with sihd_tune, then replay with --params '
                f'{_tune_output(bag)}/tuned.yaml:')
     else:
         why = ('SIHD-2 ran the parameters given' + (f' in {params_file}' if params_file

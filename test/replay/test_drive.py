@@ -198,7 +198,7 @@ def test_real_double_pendulum_against_its_drive(tmp_path) -> None:
 
 
 def test_a_causal_lead_on_the_measurement_is_an_alias() -> None:
-    """HEBI's periodic swing gave SIHD-2 a 'lag' of −0.96 s behind its drive: refused."""
+    """A periodic swing gave SIHD-2 a 'lag' of −0.96 s behind the HEBI drive: refused."""
     t = np.arange(2000) * 0.01
     signal = np.sin(3 * t)
     assert lag_caveat(signal, signal, -0.96, 0.01, False, causal=True) is not None
