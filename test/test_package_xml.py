@@ -16,7 +16,7 @@ from catkin_pkg.package import parse_package
 ROOT = Path(__file__).resolve().parent.parent
 
 # pip distribution of setup.py's install_requires -> its rosdep key in package.xml;
-# None: deliberately not declared (no key exists), the README says what to pip install.
+# None: deliberately not declared (no key exists), docs/install.md says what to pip install.
 PYTHON_KEYS = {
     'setuptools': 'python3-setuptools',
     'numpy': 'python3-numpy',
@@ -43,7 +43,9 @@ TEST_KEYS = {
 # Import name -> pip distribution, where the two differ.
 DISTRIBUTIONS = {'yaml': 'pyyaml'}
 OWN_MODULES = {'sihd_ros', 'test', 'bench', 'conftest'}
-README_INSTALL = re.compile(r'^## Install$.*?(?=^## )', re.MULTILINE | re.DOTALL)
+#: The section of docs/install.md on the dependencies that rosdep cannot install.
+NO_KEY_SECTION = re.compile(r'^### Dependencies without a rosdep key$.*?(?=^##)',
+                            re.MULTILINE | re.DOTALL)
 
 
 def install_requires(setup_py: Path) -> set[str]:
@@ -129,7 +131,7 @@ def test_package_xml_and_setup_py_declare_the_same_dependencies():
 
 
 def test_keys_without_rosdep_definition_are_documented():
-    install = README_INSTALL.search((ROOT / 'README.md').read_text()).group()
+    install = NO_KEY_SECTION.search((ROOT / 'docs' / 'install.md').read_text()).group()
     for distribution, key in PYTHON_KEYS.items():
         if key is None:
             assert re.search(rf'pip install (--\S+ )*{distribution}\b', install), distribution
