@@ -1,6 +1,6 @@
 """Slow, literal transcriptions of the estimators: the tests' oracles and the benchmarks' baseline.
 
-Nothing here is optimised: each line follows design notes §2 (SIHD-2) and §4
+Nothing here is optimised: each line follows docs/architecture.md §2 (SIHD-2) and §4
 (Diop et al.) as written, so that the fast kernels can be checked against it.
 """
 
@@ -25,7 +25,7 @@ def sign(x: float) -> float:
 
 def sihd2_stage(y: float, z1: float, z2: float, h: float, alpha: float,
                 mu: float, stage: StageParams) -> tuple[float, float]:
-    """One SIHD-2 step exactly as design notes §2 writes it."""
+    """One SIHD-2 step exactly as docs/architecture.md §2 writes it."""
     la, lb, ta, tb = stage.lambda_a, stage.lambda_b, stage.theta_a, stage.theta_b
     e = y - z1
     if (1 - ta) * abs(e) ** (1 - alpha) < la * mu * h:

@@ -156,7 +156,7 @@ class Cascade:
         Args:
             joints: Indices or boolean mask of the joints; all when None.
             position: Initial angle; when None the joint starts from its next
-                input (design notes §2).
+                input (docs/architecture.md §2).
             velocity: Initial velocity (stage-1 z2, and stage-2 z1).
             acceleration: Initial acceleration (stage-2 z2).
         """

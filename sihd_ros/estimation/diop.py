@@ -4,7 +4,7 @@ With uniform sampling the least-squares polynomial over a sliding window is
 linear in the samples, so each derivative at the evaluation point is a fixed
 FIR filter (the Savitzky–Golay idea). The taps are built on a scaled abscissa
 with a QR solve, since ``scipy.signal.savgol_coeffs`` loses accuracy at
-window 2000 / degree 4 (design notes §4). The filters run by FFT overlap-save
+window 2000 / degree 4 (docs/architecture.md §4). The filters run by FFT overlap-save
 with numpy (importing ``scipy.signal`` alone costs a second of start-up).
 
 Uneven sampling (:func:`diop_resampled`): the samples are interpolated

@@ -1,8 +1,8 @@
 """How often each SIHD-2 stage works inside its first projector domain (E = 1).
 
-Outside that domain z2 is not updated (design notes §2), so a parameter set
+Outside that domain z2 is not updated (docs/architecture.md §2), so a parameter set
 whose error rarely falls inside it freezes the estimate near its initial value
-(design notes §8: θ1 = 0.5 with λ1 = 210 is inside for 0.3 % of samples).
+(docs/architecture.md §6: θ1 = 0.5 with λ1 = 210 is inside for 0.3 % of samples).
 The replay warns about such a set and the tuner never picks one.
 """
 

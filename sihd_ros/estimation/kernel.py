@@ -1,4 +1,4 @@
-"""The SIHD-2 cascade kernel (design notes §2–§3), shared by batch and streaming use.
+"""The SIHD-2 cascade kernel (docs/architecture.md §2–§3), shared by batch and streaming use.
 
 State layout per joint: ``(z1, z2)`` of stage 1 then ``(z1, z2)`` of stage 2.
 Parameter layout: see :meth:`CascadeParams.as_array`.

@@ -109,7 +109,7 @@ KALMAN_SPACE = {'jerk_density': Range('bandwidth', 3.0, 300.0)}
 #: Largest 1 − θ sampled (θ ≥ 0.05).
 MAX_ONE_MINUS_THETA = 0.95
 #: Starting points tried first: eq. 32 itself and the one-number hand changes
-#: of the design notes §8 (θ1 = 0.995, both of its projectors; θ2 = 0.99).
+#: of docs/architecture.md §6 (θ1 = 0.995, both of its projectors; θ2 = 0.99).
 HAND_POINTS: tuple[dict[str, float], ...] = ({}, {'theta_1': 0.995},
                                              {'theta_1': 0.995, 'theta_2': 0.99})
 #: Optuna's name of each kind's sampled quantity, from the parameter's name.

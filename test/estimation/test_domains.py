@@ -18,7 +18,7 @@ def _shares(params: CascadeParams) -> np.ndarray:
 
 
 def test_paper_parameters_work_inside_the_first_domain() -> None:
-    """Eq. 32 keeps both stages inside their first domain (design notes §8)."""
+    """Eq. 32 keeps both stages inside their first domain (docs/architecture.md §6)."""
     assert (_shares(CascadeParams.paper()) > 0.99).all()
 
 

@@ -167,7 +167,7 @@ def test_a_robot_at_rest_has_no_lag(tmp_path, states_bag) -> None:
 
 
 def test_degenerate_projector_is_warned(tmp_path, states_bag) -> None:
-    """θ1 = 0.5 at 1 kHz: the first domain is almost never reached (design notes §8)."""
+    """θ1 = 0.5 at 1 kHz: the first domain is almost never reached (docs/architecture.md §6)."""
     stamps = START + np.arange(6000, dtype=np.int64) * 1_000_000
     angles = quartic((stamps - START) * 1e-9, 1)[0]
     bag = states_bag(tmp_path / 'bag', ['q'], stamps, angles)
