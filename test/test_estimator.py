@@ -1,4 +1,4 @@
-"""The joints' estimator shared by the node and the replay: one-message and block paths, switches."""
+"""The joints' estimator of the node and the replay: one-message and block paths, switches."""
 
 from __future__ import annotations
 
