@@ -23,6 +23,7 @@ from rclpy.utilities import try_shutdown
 from sihd_ros.bags.reader import read_bag
 from sihd_ros.estimator import WinchEstimator
 from sihd_ros.live import EstimateRecorder, spin_until
+from sihd_ros.registry import KALMAN, SIHD2
 from sihd_ros.replay.bag import (default_output, Outputs, print_result, replay_bag,
                                  replay_config)
 from sihd_ros.replay.report import Report
@@ -62,8 +63,9 @@ def offline() -> None:
         assert entry.ground_truth_rmse is not None and other.ground_truth_rmse is not None
         v, a = (entry.ground_truth_rmse[k] for k in ('velocity', 'acceleration'))
         tv, ta = (other.ground_truth_rmse[k] for k in ('velocity', 'acceleration'))
-        cells = (v['sihd2'], tv['sihd2'], tv['kalman'], entry.sigma['velocity']['sihd2'],
-                 other.sigma['velocity']['sihd2'], a['sihd2'], ta['sihd2'], ta['kalman'])
+        sihd2, kalman = SIHD2.name, KALMAN.name
+        cells = (v[sihd2], tv[sihd2], tv[kalman], entry.sigma['velocity'][sihd2],
+                 other.sigma['velocity'][sihd2], a[sihd2], ta[sihd2], ta[kalman])
         print(f'| {name} | ' + ' | '.join(f'{c:.3g}' for c in cells) + ' |')
     print('(RMSE over the whole bag, the abrupt stop at 60 s included; the sihd_tune report '
           'gives it apart)')

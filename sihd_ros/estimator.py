@@ -5,9 +5,11 @@ message at a time) and the replay tool (a whole bag at once): name mapping,
 validation, gear ratio, per-joint steps from stamps, resets, counters. Both
 call :meth:`WinchEstimator.process`, so they give identical numbers.
 
-The estimator of the joints is one of :data:`FILTER_METHODS` (the ``estimator``
-setting): SIHD-2 or the Kalman filter, each a streaming filter of the
-estimation core with its compiled one-call message path.
+The estimator of the joints is an entry of :data:`~sihd_ros.registry.ESTIMATORS`
+(the ``estimator`` setting): SIHD-2 or the Kalman filter, each a streaming
+filter of the estimation core with its compiled one-call message path. A
+run-time switch from one to the other, or to a new Kalman noise model,
+carries each joint's state into the new filter (bumpless).
 """
 
 from __future__ import annotations
@@ -15,19 +17,16 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 import enum
-from typing import Any, Callable, Generic, Optional, Sequence, TypeVar, Union
+from typing import Optional, Sequence
 
 import numpy as np
 
-from sihd_ros.estimation import Cascade, Estimate
+from sihd_ros.estimation import Estimate
 from sihd_ros.estimation import timing
 from sihd_ros.estimation.arrays import Fields, FloatArray, IntArray
-from sihd_ros.estimation.kalman import KalmanFilter
-from sihd_ros.estimation.sample import cascade_samples, kalman_samples, Work
+from sihd_ros.estimation.sample import Work
+from sihd_ros.registry import ESTIMATORS
 from sihd_ros.settings import EstimatorConfig
-
-#: A streaming filter of the estimation core (``run``, ``kernel_state``, ``h``).
-Filter = Union[Cascade, KalmanFilter]
 
 #: Reasons a whole message is rejected.
 EMPTY = 'empty'
@@ -108,54 +107,13 @@ class Result:
     angles: np.ndarray
 
 
-#: The filter of one :class:`FilterMethod`.
-F = TypeVar('F', Cascade, KalmanFilter)
-
-
-@dataclass(frozen=True)
-class FilterMethod(Generic[F]):
-    """One estimator the node can run: its streaming filter and compiled message path.
-
-    Attributes:
-        label: Its name in logs, diagnostics and reports.
-        build: The filter of a configuration for J joints, every joint pending.
-        samples: The :mod:`~sihd_ros.estimation.sample` function that classifies
-            messages and steps the filter, its ``kernel_state`` last.
-        retune: Give a running filter a configuration's parameters in place;
-            False when it cannot keep its state (it is then built afresh).
-    """
-
-    label: str
-    build: Callable[[EstimatorConfig, int], F]
-    samples: Callable[..., int]
-    retune: Callable[[F, EstimatorConfig], bool]
-
-
-def _retune_cascade(cascade: Cascade, config: EstimatorConfig) -> bool:
-    cascade.params = config.params  # the gains take effect from the next sample
-    return True
-
-
-def _retune_kalman(kalman: KalmanFilter, config: EstimatorConfig) -> bool:
-    return kalman.params == config.kalman  # another noise model starts afresh
-
-
-#: The estimators, by the value of the ``estimator`` setting.
-FILTER_METHODS: dict[str, FilterMethod[Any]] = {
-    'sihd2': FilterMethod('SIHD-2', lambda c, n: Cascade(c.params, n, c.sample_period),
-                          cascade_samples, _retune_cascade),
-    'kalman': FilterMethod('Kalman', lambda c, n: KalmanFilter(c.kalman, n, c.sample_period),
-                           kalman_samples, _retune_kalman),
-}
-
-
 class Restart(enum.IntEnum):
-    """What :meth:`WinchEstimator.reconfigure` re-initialised (false: nothing)."""
+    """What :meth:`WinchEstimator.reconfigure` did beyond changes in place (false: none)."""
 
     NONE = 0
-    #: Another estimator or Kalman noise model: every joint's filter starts from its
-    #: next sample (as from a first one); counters and the joints stay.
-    FILTER = 1
+    #: Another estimator or Kalman noise model: a new filter continues from each
+    #: joint's state (bumpless); counters and the joints stay.
+    SWITCH = 1
     #: Other joints or gear ratio: joints, filters and counters start afresh.
     ALL = 2
 
@@ -171,9 +129,11 @@ class WinchEstimator:
         n = len(config.joint_names)
         self._config = config
         self.index = {name: j for j, name in enumerate(config.joint_names)}
-        self.method = FILTER_METHODS[config.estimator]
+        #: The estimator's :class:`~sihd_ros.registry.Estimator` entry.
+        self.method = ESTIMATORS[config.estimator]
         #: The streaming filter of every joint (:attr:`method`'s).
-        self.filter = self.method.build(config, n)
+        self.filter = self.method.configured(config, n)
+        self._samples = self.method.samples()
         self.clock = timing.SampleClock(n, config.sample_period, config.max_gap,
                                         config.skip_stale)
         self._clock_fields = tuple(self.clock.state)
@@ -199,17 +159,19 @@ class WinchEstimator:
         return self._config.joint_names
 
     @property
-    def cascade(self) -> Optional[Cascade]:
-        """The SIHD-2 cascade when it is the estimator (its inside-domain counts), else None."""
-        return self.filter if isinstance(self.filter, Cascade) else None
+    def inside_count(self) -> Optional[IntArray]:
+        """(J, 2) samples inside each stage's first projector domain (SIHD-2), else None."""
+        return self.method.inside_count(self.filter)
 
     def reconfigure(self, config: EstimatorConfig) -> Restart:
         """Apply a new configuration from the next sample.
 
         SIHD-2 gains and the timing settings change in place. Another estimator,
-        or new Kalman parameters, re-initialise every joint's filter from its next
-        sample, which is classified as a first one; new joints or gear ratio
-        restart everything (the states would be in other units or order).
+        or new Kalman parameters, take over each joint's state (angle, velocity,
+        acceleration: :meth:`~sihd_ros.registry.Filter.motion`) in a new filter,
+        which continues from the next sample; a joint that has no state yet
+        still waits for its first. New joints or gear ratio restart everything
+        (the states would be in other units or order).
 
         Returns:
             What was re-initialised.
@@ -218,16 +180,18 @@ class WinchEstimator:
                 or config.gear_ratio != self._config.gear_ratio):
             self._start(config)
             return Restart.ALL
-        method = FILTER_METHODS[config.estimator]
-        restart = method is not self.method or not method.retune(self.filter, config)
+        method = ESTIMATORS[config.estimator]
+        switch = (method is not self.method
+                  or not method.retune(self.filter, method.params_of(config)))
         self._config = config
-        if restart:
+        if switch:
+            self.filter = method.configured(config, len(config.joint_names),
+                                            self.filter.motion())
             self.method = method
-            self.filter = method.build(config, len(config.joint_names))
-            self.clock.state.has_last[:] = False  # the stamp rules start again with the filter
+            self._samples = method.samples()
         self.filter.h = config.sample_period
         self.clock.configure(config.sample_period, config.max_gap, config.skip_stale)
-        return Restart.FILTER if restart else Restart.NONE
+        return Restart.SWITCH if switch else Restart.NONE
 
     def process(self, stamps_ns: np.ndarray, motor_angles: np.ndarray) -> Result:
         """Estimate a block of messages.
@@ -259,7 +223,7 @@ class WinchEstimator:
 
     def _run(self, stamps_ns: IntArray, motor_angles: FloatArray, work: Fields) -> None:
         """Run the method's samples function over ``work`` (a :class:`Work`'s fields)."""
-        rejected = self.method.samples(
+        rejected = self._samples(
             stamps_ns, motor_angles, self._config.gear_ratio, self._clock_fields,
             tuple(self.clock.rules), self.status_count, work, self.filter.kernel_state)
         if rejected:
@@ -279,6 +243,9 @@ class WinchEstimator:
         scratch = WinchEstimator(EstimatorConfig.from_values({'estimator': estimator}))
         for k in range(3):
             scratch.process_one(1 + k, np.zeros(len(scratch.joint_names)))
+        # A switch into it measures the steady Kalman covariance with the kernel too.
+        scratch.method.configured(scratch.config, len(scratch.joint_names),
+                                  scratch.filter.motion())
 
     @property
     def stale_count(self) -> np.ndarray:

@@ -126,8 +126,11 @@ class SihdNode(Node):
         self.received = 0
         self.accepted_messages = 0
         self.last_input: Optional[float] = None
-        #: Run-time re-initialisations of every joint's filter, and the last one's reason.
+        #: Run-time re-initialisations of every joint (new joints or gear ratio), and the
+        #: last one's or the last bumpless switch's reason.
         self.reinitialisations = 0
+        #: Run-time bumpless switches (another estimator or Kalman noise model).
+        self.switches = 0
         self._reinitialised: Optional[str] = None  # said in the next diagnostics
         self._period_start = self._snapshot()
         # After subscribing: DDS matches the endpoints while the kernels load from
@@ -179,22 +182,25 @@ class SihdNode(Node):
             # callback; samples arriving meanwhile wait in the input queue.
             WinchEstimator.warm_up(self.values['estimator'])
         restart = self.estimator.reconfigure(EstimatorConfig.from_values(self.values))
-        if not restart:
-            return
-        if restart == Restart.ALL:
+        if restart == Restart.SWITCH:
+            after = self.estimator.method.label
+            change = (f'estimator {before} -> {after}' if after != before
+                      else f'new {after} parameters')
+            self.switches += 1
+            self._reinitialised = f'bumpless switch ({change})'
+            self.get_logger().info(f'{self._reinitialised}: each joint continues from its '
+                                   'angle, velocity and acceleration')
+        elif restart == Restart.ALL:
             self.decoder = self._decoder()
             self._layouts = {}
             self._rejected_logged = 0
-            reason = (f'joints {list(self.estimator.joint_names)}, gear ratio '
-                      f'{self.estimator.config.gear_ratio:g}')
-        elif self.estimator.method.label != before:
-            reason = f'estimator {before} -> {self.estimator.method.label}'
-        else:
-            reason = f'new {before} parameters'
-        self.reinitialisations += 1
-        self._reinitialised = f'every joint re-initialised ({reason})'
-        self.get_logger().info(f'{self._reinitialised}: each starts from its next sample')
-        self._period_start = self._snapshot()
+            self.reinitialisations += 1
+            self._reinitialised = (f'every joint re-initialised (joints '
+                                   f'{list(self.estimator.joint_names)}, gear ratio '
+                                   f'{self.estimator.config.gear_ratio:g})')
+            self.get_logger().info(f'{self._reinitialised}: each starts from its next sample')
+        if restart:
+            self._period_start = self._snapshot()
 
     # Input ------------------------------------------------------------------
 
@@ -284,10 +290,9 @@ class SihdNode(Node):
     def _snapshot(self, now: Optional[float] = None
                   ) -> tuple[float, int, int, Optional[np.ndarray], np.ndarray]:
         """Counters at the start of a diagnostics period (inside counts: SIHD-2 only)."""
-        cascade = self.estimator.cascade
+        inside = self.estimator.inside_count
         return (time.monotonic() if now is None else now, self.received,
-                self.accepted_messages,
-                None if cascade is None else cascade.inside_count.copy(),
+                self.accepted_messages, None if inside is None else inside.copy(),
                 self.estimator.status_count.copy())
 
     def _publish_diagnostics(self) -> None:
@@ -317,6 +322,7 @@ class SihdNode(Node):
         values = {
             'estimator': estimator,
             'reinitialisations': self.reinitialisations,
+            'bumpless_switches': self.switches,
             'input_rate_hz': period_received / elapsed,
             'messages_received': self.received,
             'messages_accepted': self.accepted_messages,
@@ -329,11 +335,11 @@ class SihdNode(Node):
         }
         values.update({f'rejected.{reason}': count
                        for reason, count in sorted(self.rejected().items())})
-        cascade = self.estimator.cascade
+        inside = self.estimator.inside_count
         share = None  # the projector domains are SIHD-2's (counted since the snapshot)
-        if cascade is not None and inside_before is not None:
+        if inside is not None and inside_before is not None:
             with np.errstate(invalid='ignore', divide='ignore'):
-                share = (cascade.inside_count - inside_before) / stepped[:, None]
+                share = (inside - inside_before) / stepped[:, None]
         for j, name in enumerate(self.estimator.joint_names):
             values[f'{name}.estimator'] = estimator
             if share is not None:

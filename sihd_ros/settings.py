@@ -17,15 +17,15 @@ from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.kalman_params import KalmanParams
 from sihd_ros.estimation.params import check_range, interval_text, PAPER_RANGES
 from sihd_ros.messages.names import NODE_NAME
+from sihd_ros.registry import DEFAULT, KALMAN, NAMES
 import yaml
 
 #: θb value meaning "the same as the stage's θ" (θa).
 SAME_THETA = -1.0
-#: Values of the ``estimator`` setting: SIHD-2 (the default) or the Kalman filter.
-ESTIMATORS = ('sihd2', 'kalman')
-#: The Kalman filter's settings, named after its :class:`KalmanParams` fields.
-KALMAN_NAMES = {'kalman.jerk_density': 'jerk_density',
-                'kalman.angle_variance': 'angle_variance'}
+#: Values of the ``estimator`` setting (:data:`sihd_ros.registry.NAMES`), the default first.
+ESTIMATORS = NAMES
+#: The Kalman filter's settings, to its :class:`KalmanParams` fields.
+KALMAN_NAMES = KALMAN.settings
 #: Section in which sihd_tune wrote the Kalman filter before the node ran it.
 LEGACY_KALMAN_SECTION = 'kalman_baseline'
 
@@ -120,10 +120,10 @@ SETTINGS: tuple[Setting, ...] = (
             'its estimator', 0.0, 3600.0, low_open=True),
     Setting('skip_stale', False, 'Skip samples that repeat the previous position exactly '
             'with a new stamp, so the estimator steps over the real update interval'),
-    Setting('estimator', ESTIMATORS[0], 'Estimator of every joint: sihd2 (the SIHD-2 cascade '
+    Setting('estimator', DEFAULT.name, 'Estimator of every joint: sihd2 (the SIHD-2 cascade '
             'of the parameters below) or kalman (constant-acceleration Kalman filter, '
-            'kalman.*); a change re-initialises every joint from its next sample',
-            choices=ESTIMATORS),
+            'kalman.*); a change carries each joint\'s angle, velocity and acceleration '
+            'into the new filter (bumpless)', choices=ESTIMATORS),
     _paper_setting('alpha', 'Homogeneity exponent of both stages (eq. 27)'),
     _paper_setting('mu', 'Scaling gain of both stages'),
     _paper_setting('lambda_1', 'Stage 1 (velocity) gain of the z1 correction'),
@@ -136,10 +136,10 @@ SETTINGS: tuple[Setting, ...] = (
     _paper_setting('theta_2b', 'Advanced: stage 2 noise parameter of projector N2'),
     Setting('kalman.jerk_density', KalmanParams().jerk_density, 'Kalman filter: spectral '
             'density q of the white jerk (rad²/s⁵); larger follows faster, noisier; a change '
-            're-initialises every joint', 0.0, math.inf, low_open=True, high_open=True),
+            'carries each joint\'s state (bumpless)', 0.0, math.inf, low_open=True, high_open=True),
     Setting('kalman.angle_variance', KalmanParams().angle_variance, 'Kalman filter: '
             'variance r of the output-shaft angle measurement (rad²); larger smooths more; a '
-            'change re-initialises every joint', 0.0, math.inf, low_open=True, high_open=True),
+            'change carries each joint\'s state (bumpless)', 0.0, math.inf, low_open=True, high_open=True),
     Setting('qos_reliability', 'best_effort', 'Input QoS reliability: best_effort '
             'receives from reliable and best-effort publishers', choices=(
                 'best_effort', 'reliable'), estimator=False),
@@ -163,7 +163,7 @@ class EstimatorConfig:
     max_gap: float
     params: CascadeParams
     skip_stale: bool = False
-    estimator: str = ESTIMATORS[0]
+    estimator: str = DEFAULT.name
     kalman: KalmanParams = KalmanParams()
 
     @classmethod

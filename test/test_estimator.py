@@ -78,11 +78,11 @@ def test_reconfigure_keeps_state_for_gains_and_restarts_for_joints() -> None:
     estimator.process(np.array([1, 2]) * 10 ** 6, np.ones((2, 2)))
     assert estimator.reconfigure(EstimatorConfig.from_values(
         {'joint_names': ['a', 'b'], 'theta_1': 0.5})) == Restart.NONE
-    assert estimator.cascade.initialised.all()
-    assert estimator.cascade.params.velocity.theta_a == 0.5
+    assert isinstance(estimator.filter, Cascade) and estimator.filter.initialised.all()
+    assert estimator.filter.params.velocity.theta_a == 0.5
     assert estimator.reconfigure(EstimatorConfig.from_values(
         {'joint_names': ['a', 'b'], 'gear_ratio': 2.0})) == Restart.ALL
-    assert not estimator.cascade.initialised.any()
+    assert not estimator.filter.initialised.any()
 
 
 def test_stale_samples_are_counted_and_skipped_over_their_real_interval() -> None:
@@ -178,7 +178,7 @@ def test_kalman_estimator_is_the_batch_filter_over_the_node_samples() -> None:
     node = WinchEstimator(EstimatorConfig.from_values({
         'joint_names': ['a', 'b'], 'estimator': 'kalman', 'kalman.jerk_density': 40.0,
         'kalman.angle_variance': 3e-8}))
-    assert isinstance(node.filter, KalmanFilter) and node.cascade is None
+    assert isinstance(node.filter, KalmanFilter) and node.inside_count is None
     got = node.process(stamps[:333], angles[:333]).estimate
     rest = node.process(stamps[333:], angles[333:]).estimate
     # The samples, steps and resets as the SIHD-2 estimator classifies them.
@@ -194,30 +194,43 @@ def test_kalman_estimator_is_the_batch_filter_over_the_node_samples() -> None:
     assert node.rejected == sihd2.rejected
 
 
-def test_switching_estimator_re_initialises_every_joint_and_keeps_the_counters() -> None:
+def test_a_switch_carries_every_joint_and_keeps_the_counters() -> None:
     stamps, angles = restless()
     config = EstimatorConfig.from_values({'joint_names': ['a', 'b']})
     node = WinchEstimator(config)
     node.process(stamps[:200], angles[:200])
     counts, stale = node.status_count.copy(), node.stale_count.copy()
+    carried = node.filter.motion()
     kalman_config = EstimatorConfig.from_values({'joint_names': ['a', 'b'],
                                                  'estimator': 'kalman'})
-    assert node.reconfigure(kalman_config) == Restart.FILTER
-    assert isinstance(node.filter, KalmanFilter) and not node.filter.initialised.any()
+    assert node.reconfigure(kalman_config) == Restart.SWITCH
+    assert isinstance(node.filter, KalmanFilter) and node.filter.initialised.all()
     np.testing.assert_array_equal(node.status_count, counts)  # counters kept
     np.testing.assert_array_equal(node.stale_count, stale)
+    taken = node.filter.motion()
+    for name in ('angle', 'velocity', 'acceleration', 'known'):
+        np.testing.assert_array_equal(getattr(taken, name), getattr(carried, name))
     after = node.process(stamps[200:], angles[200:])
-    # Each joint starts from its next sample, as from a first one: a fresh estimator's output.
-    fresh = WinchEstimator(kalman_config).process(stamps[200:], angles[200:])
-    np.testing.assert_array_equal(after.estimate.velocity, fresh.estimate.velocity)
+    # No joint starts again: their next samples are accepted steps, not first ones.
     first = [int(np.flatnonzero(np.isfinite(angles[200:, j]))[0]) for j in range(2)]
-    assert [after.status[k, j] for j, k in enumerate(first)] == [timing.FIRST] * 2
+    assert [after.status[k, j] for j, k in enumerate(first)] == [timing.ACCEPTED] * 2
     assert node.reconfigure(kalman_config) == Restart.NONE  # the same: nothing to do
-    assert node.filter.initialised.all()
     noisier = EstimatorConfig.from_values({'joint_names': ['a', 'b'], 'estimator': 'kalman',
                                            'kalman.angle_variance': 1e-6})
-    assert node.reconfigure(noisier) == Restart.FILTER
-    assert not node.filter.initialised.any() and node.filter.params.angle_variance == 1e-6
-    assert node.reconfigure(config) == Restart.FILTER
-    assert isinstance(node.filter, Cascade) and node.cascade is node.filter
-    assert not node.cascade.initialised.any()
+    assert node.reconfigure(noisier) == Restart.SWITCH
+    assert node.filter.initialised.all() and node.filter.params.angle_variance == 1e-6
+    assert node.reconfigure(config) == Restart.SWITCH
+    assert isinstance(node.filter, Cascade) and node.filter.initialised.all()
+    assert node.inside_count is not None and not node.inside_count.any()
+
+
+def test_a_joint_without_a_state_still_waits_for_its_first_sample_after_a_switch() -> None:
+    config = EstimatorConfig.from_values({'joint_names': ['a', 'b']})
+    node = WinchEstimator(config)
+    node.process(np.array([1, 2]) * 10 ** 6, np.array([[1.0, np.nan], [1.1, np.nan]]))
+    node.reconfigure(EstimatorConfig.from_values({'joint_names': ['a', 'b'],
+                                                  'estimator': 'kalman'}))
+    assert node.filter.initialised.tolist() == [True, False]
+    result = node.process(np.array([3]) * 10 ** 6, np.array([[1.2, 5.0]]))
+    assert result.status[0].tolist() == [timing.ACCEPTED, timing.FIRST]
+    assert result.estimate.position[0, 1] == 5.0 / config.gear_ratio

@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 from sihd_ros.estimation.arrays import Fields
 from sihd_ros.estimation.kernel import CascadeState, run_cascade
+from sihd_ros.estimation.motion import JointMotion
 from sihd_ros.estimation.params import CascadeParams
 
 ArrayLike = npt.ArrayLike
@@ -169,6 +170,24 @@ class Cascade:
         else:
             self._state[index, 0] = position
             self._pending[index] = False
+
+    def motion(self) -> JointMotion:
+        """Return every joint's state: stage-1 z1, z2 and stage-2 z2 (a copy)."""
+        return JointMotion(self._state[:, 0].copy(), self._state[:, 1].copy(),
+                           self._state[:, 3].copy(), ~self._pending)
+
+    def start_from(self, motion: JointMotion) -> None:
+        """Continue each known joint from ``motion``; the others wait for their next sample.
+
+        Stage 1 takes (z1, z2) = (angle, velocity), stage 2 (z1, z2) = (velocity,
+        acceleration): the state each stage converges to.
+        """
+        if motion.n_joints != self.n_joints:
+            raise ValueError(f'a motion of {motion.n_joints} joint(s) does not fit '
+                             f'{self.n_joints}')
+        self.reset(~motion.known)
+        self.reset(motion.known, motion.angle[motion.known], motion.velocity[motion.known],
+                   motion.acceleration[motion.known])
 
     def run(self, y: ArrayLike, h: Optional[ArrayLike] = None,
             reset: Optional[np.ndarray] = None) -> Estimate:

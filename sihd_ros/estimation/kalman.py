@@ -29,13 +29,21 @@ from sihd_ros.estimation.cascade import ArrayLike, block_inputs, Estimate
 from sihd_ros.estimation.compiled import jit
 from sihd_ros.estimation.kalman_params import KalmanParams
 from sihd_ros.estimation.kernel import skip_sample
+from sihd_ros.estimation.motion import JointMotion
 from sihd_ros.estimation.noise import AngleNoise
 
 __all__ = ['angle_variance', 'batch_kalman', 'KalmanFilter', 'KalmanParams', 'KalmanState',
-           'run_kalman']
+           'run_kalman', 'steady_covariance']
 
 #: Per-joint state layout: x (3) then the upper triangle of P (p00 p01 p02 p11 p12 p22).
 STATE_SIZE = 9
+#: Angle variance, in units of r, of a joint started from another filter's state.
+CARRIED_ANGLE_PRIOR = 1e6
+#: Steps per block, and most blocks, of :func:`steady_covariance`'s run to its fixed point.
+STEADY_BLOCK = 1000
+STEADY_BLOCKS = 1000
+#: Relative change of every element of P over a block under which P has settled.
+STEADY_TOLERANCE = 1e-12
 
 
 class KalmanState(NamedTuple):
@@ -163,6 +171,38 @@ class KalmanFilter:
         """Which joints have received their first input since the last reset."""
         return ~self._pending
 
+    def motion(self) -> JointMotion:
+        """Return every joint's state x = (angle, velocity, acceleration) (a copy)."""
+        return JointMotion(self._state[:, 0].copy(), self._state[:, 1].copy(),
+                           self._state[:, 2].copy(), ~self._pending)
+
+    def start_from(self, motion: JointMotion, step: Optional[float] = None) -> None:
+        """Continue each known joint from ``motion``; the others wait for their next sample.
+
+        A known joint takes x = (angle, velocity, acceleration) and a prior
+        covariance: velocity and acceleration as uncertain as this noise model
+        settles to at ``step`` (s; default the constructor's ``h``)
+        (:func:`steady_covariance`), so their gains are soon those of a filter
+        that has run for long; the angle uncorrelated with them and
+        :data:`CARRIED_ANGLE_PRIOR` × r uncertain, since another filter's angle
+        may lag the measurement (eq. 32's does by about 10·h·its velocity
+        error): the next sample sets the angle and leaves velocity and
+        acceleration as carried, so the estimate does not jump.
+        """
+        if motion.n_joints != self._pending.size:
+            raise ValueError(f'a motion of {motion.n_joints} joint(s) does not fit '
+                             f'{self._pending.size}')
+        known = motion.known
+        self._state[:] = 0.0
+        self._state[known, 0] = motion.angle[known]
+        self._state[known, 1] = motion.velocity[known]
+        self._state[known, 2] = motion.acceleration[known]
+        if known.any():
+            prior = steady_covariance(self.params, self.h if step is None else step)
+            prior[:3] = CARRIED_ANGLE_PRIOR * self.params.angle_variance, 0.0, 0.0
+            self._state[known, 3:] = prior
+        self._pending[:] = ~known
+
     def run(self, y: ArrayLike, h: Optional[ArrayLike] = None,
             reset: Optional[np.ndarray] = None) -> Estimate:
         """Filter a block of samples, continuing from the current state.
@@ -188,6 +228,30 @@ class KalmanFilter:
         estimate = self.run(np.asarray(y, dtype=np.float64).reshape(1, -1),
                             None if h is None else np.asarray(h, dtype=np.float64)[None])
         return estimate.rows(0)
+
+
+def steady_covariance(params: KalmanParams, step: float) -> FloatArray:
+    """Return the covariance (upper triangle, as in the state) the filter settles to.
+
+    Measured, not solved: the filter's own kernel runs one joint at the fixed
+    step ``step`` until no element of P changes by more than
+    :data:`STEADY_TOLERANCE` of itself over a block (P does not depend on the samples),
+    at most :data:`STEADY_BLOCKS` × :data:`STEADY_BLOCK` steps.
+    """
+    probe = KalmanFilter(params, 1, step)
+    zeros = np.zeros((STEADY_BLOCK, 1))
+    steps = np.full((STEADY_BLOCK, 1), float(step))
+    no_reset = np.zeros((STEADY_BLOCK, 1), dtype=bool)
+    out = np.empty((3, STEADY_BLOCK, 1))
+    before = probe._state[0, 3:].copy()
+    for _ in range(STEADY_BLOCKS):
+        run_kalman(zeros, steps, no_reset, probe.kernel_state, out[0], out[1], out[2])
+        after = probe._state[0, 3:].copy()
+        settled = np.all(np.abs(after - before) <= STEADY_TOLERANCE * np.abs(after))
+        before = after
+        if settled:
+            break
+    return before
 
 
 def batch_kalman(y: ArrayLike, h: ArrayLike, params: KalmanParams,

@@ -19,6 +19,7 @@ from typing import Any, Iterator, Optional, Sequence
 from sihd_ros.analysis.quantities import cell, QUANTITIES
 from sihd_ros.output import atomic_output
 from sihd_ros.progress import progress_bar
+from sihd_ros.registry import SIHD2
 from sihd_ros.replay.bag import (default_output, EXPECTED_ERRORS, Outputs, replay_bag,
                                  Source)
 from sihd_ros.replay.methods import LABELS, METHODS
@@ -157,7 +158,7 @@ def markdown(entries: Sequence[dict[str, Any]]) -> str:
             truth = joint.get('ground_truth_rmse', {})
             cells = [cell(joint['sigma'][k].get(m)) for k, m in columns]
             cells += [cell(joint['sihd2_vs_diop_rmse'][k]) for k in QUANTITIES]
-            cells += [cell(truth[k]['sihd2']) if truth else 'no truth' for k in QUANTITIES]
+            cells += [cell(truth[k][SIHD2.name]) if truth else 'no truth' for k in QUANTITIES]
             lines.append(f'| {e["bag"]} | {name} | ' + ' | '.join(cells) + ' |')
     return '\n'.join(lines) + '\n'
 

@@ -18,6 +18,7 @@ from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.analysis.sampling import Sampling
 from sihd_ros.bags.reader import GroundTruth
 from sihd_ros.estimation.cascade import Estimate
+from sihd_ros.registry import SIHD2
 
 __all__ = ['AgreementSums', 'Block', 'Plan', 'Series', 'SigmaSamples', 'Timeline', 'Trace',
            'TraceBuilder', 'TruthComparison', 'WindowSamples']
@@ -181,7 +182,7 @@ class TraceBuilder:
         self.seconds = seconds
         self._seconds = _Chunks(0)
         self._angle = _Chunks(joints)
-        shown = dict.fromkeys((plan.node_method, 'sihd2'))  # the others' angles: not shown
+        shown = dict.fromkeys((plan.node_method, SIHD2.name))  # the others' angles: not shown
         self._methods = {m: _MethodChunks(joints, m in shown) for m in plan.methods}
         self.truth_seconds = _Chunks(0)
         self.truth_errors = {m: _MethodChunks(joints, False) for m in plan.methods}
@@ -237,7 +238,7 @@ class WindowSamples:
                 values = np.concatenate(self.values[(key, method)])
                 sigma[key][method] = [finite_std(values[:, j])
                                       for j in range(values.shape[1])]
-        return SigmaSamples(sigma, int(np.concatenate(self.values[('velocity', 'sihd2')])
+        return SigmaSamples(sigma, int(np.concatenate(self.values[('velocity', SIHD2.name)])
                                        .shape[0]))
 
 
@@ -255,7 +256,7 @@ class AgreementSums:
     def add(self, block: Block) -> None:
         """Add the block's differences."""
         for key in QUANTITIES:
-            self.sums[key].add(getattr(block.estimates['sihd2'], key)
+            self.sums[key].add(getattr(block.estimates[SIHD2.name], key)
                                - getattr(block.estimates['diop'], key))
 
 

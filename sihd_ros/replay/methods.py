@@ -1,14 +1,23 @@
 """The replay's methods and their labels.
 
-A light module (no numpy): the command line, the report and the multi-bag
-summary take these from one place, and ``sihd_replay --help`` stays quick.
+The node's estimators (:data:`sihd_ros.registry.ESTIMATORS`) and the paper's
+offline references, which are not filters the node runs: backward difference
+and the Diop et al. observer. A light module (no numpy): the command line, the
+report, the figures and the multi-bag summary take these from one place, and
+``sihd_replay --help`` stays quick.
 """
 
 from __future__ import annotations
 
-__all__ = ['LABELS', 'METHODS', 'REQUIRED']
+from sihd_ros.registry import ESTIMATORS, KALMAN, SIHD2
 
-METHODS = ('backward_difference', 'sihd2', 'diop', 'kalman')
+__all__ = ['BACKWARD_DIFFERENCE', 'DIOP', 'LABELS', 'METHODS', 'REQUIRED']
+
+#: The offline references' method names.
+BACKWARD_DIFFERENCE = 'backward_difference'
+DIOP = 'diop'
+METHODS = (BACKWARD_DIFFERENCE, SIHD2.name, DIOP, KALMAN.name)
 #: Methods every replay computes (the node's estimate and the paper's references).
-REQUIRED = ('backward_difference', 'sihd2', 'diop')
-LABELS = {'backward_difference': 'BD', 'sihd2': 'SIHD-2', 'diop': 'Diop', 'kalman': 'Kalman'}
+REQUIRED = (BACKWARD_DIFFERENCE, SIHD2.name, DIOP)
+LABELS = {BACKWARD_DIFFERENCE: 'BD', DIOP: 'Diop',
+          **{name: entry.label for name, entry in ESTIMATORS.items()}}

@@ -14,15 +14,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sihd_ros.messages.names import NODE_ESTIMATES  # noqa: E402
+from sihd_ros.registry import KALMAN, SIHD2  # noqa: E402
 from sihd_ros.replay.gathered import Series  # noqa: E402
+from sihd_ros.replay.methods import BACKWARD_DIFFERENCE, DIOP, LABELS  # noqa: E402
 from sihd_ros.replay.pipeline import Replayed  # noqa: E402
 
 __all__ = ['all_figures']
 
-COLOURS = {'sihd2': 'tab:blue', 'diop': 'tab:orange', 'backward_difference': 'tab:gray',
-           'kalman': 'tab:green'}
-LABELS = {'sihd2': 'SIHD-2', 'diop': 'Diop et al.', 'backward_difference': 'backward diff.',
-          'kalman': 'Kalman'}
+COLOURS = {SIHD2.name: 'tab:blue', DIOP: 'tab:orange', BACKWARD_DIFFERENCE: 'tab:gray',
+           KALMAN.name: 'tab:green'}
 
 
 def _save(figure: Figure, path: Path) -> Path:
@@ -33,7 +33,7 @@ def _save(figure: Figure, path: Path) -> Path:
 
 
 def _compare(axis: Axes, t: np.ndarray, series: dict[str, Series], key: str, j: int,
-             methods: Sequence[str] = ('diop', 'sihd2'), linewidth: float = 0.8) -> None:
+             methods: Sequence[str] = (DIOP, SIHD2.name), linewidth: float = 0.8) -> None:
     """Plot quantity ``key`` of several methods' ``series`` for joint ``j``."""
     for method in methods:
         axis.plot(t, series[method].of(key)[:, j], color=COLOURS[method],
@@ -85,11 +85,11 @@ def one_joint(data: Replayed, out: Path, j: int = 0) -> Path:
     """Fig. 6: one joint, SIHD-2 against Diop et al., the σ window marked."""
     t = data.trace.seconds
     names, window = data.plan.joint_names, data.plan.sigma_window
-    sihd2 = data.trace.methods['sihd2'].position
+    sihd2 = data.trace.methods[SIHD2.name].position
     assert sihd2 is not None  # SIHD-2's position is kept
     figure, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
     axes[0].plot(t, data.trace.angle[:, j], color='k', linewidth=0.8, label='q (measured)')
-    axes[0].plot(t, sihd2[:, j], color=COLOURS['sihd2'],
+    axes[0].plot(t, sihd2[:, j], color=COLOURS[SIHD2.name],
                  linewidth=0.8, label='SIHD-2 z1')
     axes[0].grid(alpha=0.3)
     axes[0].legend(loc='upper right', fontsize=8)
@@ -111,7 +111,7 @@ def backward_vs_sihd(data: Replayed, out: Path, j: int = 0) -> Path:
     name = data.plan.joint_names[j]
     figure, axis = plt.subplots(figsize=(10, 4))
     _compare(axis, data.trace.seconds, data.trace.methods, 'velocity', j,
-             ('backward_difference', 'sihd2'), 0.6)
+             (BACKWARD_DIFFERENCE, SIHD2.name), 0.6)
     axis.set_xlabel('time (s)')
     axis.set_ylabel('velocity (rad/s)')
     axis.set_title(f'{name}: backward difference vs SIHD-2')
@@ -125,7 +125,7 @@ def truth_errors(data: Replayed, out: Path, j: int = 0) -> Path:
     for axis, key, unit in ((axes[0], 'velocity', 'rad/s'),
                             (axes[1], 'acceleration', 'rad/s²')):
         _compare(axis, data.trace.truth_seconds, data.trace.truth_errors, key, j,
-                 tuple(dict.fromkeys(('diop', 'sihd2', data.plan.node_method))), 0.7)
+                 tuple(dict.fromkeys((DIOP, SIHD2.name, data.plan.node_method))), 0.7)
         axis.set_ylabel(f'{key} error ({unit})')
     axes[-1].set_xlabel('time (s)')
     axes[0].set_title(f'{name}: estimate − ground truth '

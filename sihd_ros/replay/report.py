@@ -24,6 +24,7 @@ from sihd_ros.estimation.domains import inside_shares, MIN_INSIDE_SHARE
 from sihd_ros.messages.names import NODE_ESTIMATES, NODE_STATES
 from sihd_ros.replay.methods import LABELS
 from sihd_ros.replay.pipeline import Replayed, ReplayOptions
+from sihd_ros.registry import SIHD2
 from sihd_ros.report_warnings import (DEGENERATE_PROJECTOR, DIOP_NOT_COVERED, LAG_UNDEFINED,
                                       markdown_lines, ReportWarning, SIGMA_WINDOW_MOVED,
                                       STALE_SAMPLES, UNEVEN_SAMPLING)
@@ -173,7 +174,7 @@ def lag_step(data: Replayed) -> float:
 
 def _agreements(data: Replayed, step: float) -> tuple[list[dict[str, Agreement]], list[str]]:
     """SIHD-2 vs Diop per joint and quantity, and why the lags that mean nothing do not."""
-    sihd2, diop = data.trace.methods['sihd2'], data.trace.methods['diop']
+    sihd2, diop = data.trace.methods[SIHD2.name], data.trace.methods['diop']
     names = data.plan.joint_names
     pairs = [(key, j) for j in range(len(names)) for key in QUANTITIES]
     with ThreadPoolExecutor(2) as pool:  # numpy's FFTs release the GIL

@@ -20,8 +20,9 @@ from sihd_ros.analysis.diop_reference import fit_diop
 from sihd_ros.analysis.gaps import fill_gaps
 from sihd_ros.analysis.sampling import advancing_clock
 from sihd_ros.bags.reader import JointStates
-from sihd_ros.estimation import backward_difference, Cascade, Estimate
-from sihd_ros.estimator import Filter, FILTER_METHODS, WinchEstimator
+from sihd_ros.estimation import backward_difference, Estimate
+from sihd_ros.estimator import WinchEstimator
+from sihd_ros.registry import ESTIMATORS, Filter, SIHD2
 from sihd_ros.replay.gathered import Block, Plan, Timeline
 from sihd_ros.settings import EstimatorConfig
 
@@ -101,8 +102,8 @@ class EstimateSource:
         node = plan.node_method
         #: The estimators beside the node's, fed its samples block by block.
         self.beside: dict[str, Filter] = {
-            m: FILTER_METHODS[m].build(config, len(plan.joint_names)) for m in plan.methods
-            if m in FILTER_METHODS and m != node}
+            m: ESTIMATORS[m].configured(config, len(plan.joint_names)) for m in plan.methods
+            if m in ESTIMATORS and m != node}
         self.row_steps = timeline.steps
         self.diop = _DiopAhead(states, config, plan, timeline, diop_degree, diop_at)
 
@@ -145,9 +146,11 @@ class EstimateSource:
     def counts(self) -> EstimatorCounts:
         """Return what the node's estimator counted so far."""
         estimator = self.estimator
-        sihd2 = self.beside.get('sihd2', estimator.filter)
-        assert isinstance(sihd2, Cascade)  # 'sihd2' is always run
+        beside = self.beside.get(SIHD2.name)  # SIHD-2 always runs: beside the node's, or as it
+        inside = (estimator.inside_count if beside is None
+                  else ESTIMATORS[SIHD2.name].inside_count(beside))
+        assert inside is not None
         return EstimatorCounts(estimator.status_count.copy(),
                                {k: v for k, v in estimator.rejected.items() if v},
                                estimator.resets(), estimator.stale_count.copy(),
-                               estimator.stepped_count, sihd2.inside_count.copy())
+                               estimator.stepped_count, inside.copy())

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Optional, Union
 
 from sihd_ros.analysis import diop_settings
+from sihd_ros.registry import DEFAULT
 
 #: References a recording can be scored against (``auto``: the first the bag has).
 REFERENCES = ('auto', 'truth', 'measured', 'smoother', 'diop')
@@ -70,5 +71,5 @@ class TuneOptions:
     jobs: int = 1
     storage: Optional[str] = None
     study: str = 'sihd_tune'
-    estimator: str = 'sihd2'
+    estimator: str = DEFAULT.name
     seed: Optional[int] = 0

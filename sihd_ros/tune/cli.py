@@ -10,11 +10,11 @@ from typing import Any, Optional, Sequence
 # Light imports only: ``--help`` and the argument checks load no numpy, numba or rosbags.
 from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.options import add_joint_options, add_topic_option, setting_overrides
+from sihd_ros.registry import DEFAULT, NAMES
 from sihd_ros.tune.choices import ALL, OBJECTIVES, REFERENCES, TuneOptions
 
-#: ``--estimator``: the node's ``estimator`` values (``sihd_ros.settings.ESTIMATORS``,
-#: spelled out so that parsing imports no numpy; a test checks they agree), or ``best``.
-ESTIMATOR_CHOICES = ('sihd2', 'kalman', 'best')
+#: ``--estimator``: the node's ``estimator`` values, or ``best``.
+ESTIMATOR_CHOICES = (*NAMES, 'best')
 
 
 def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
@@ -74,7 +74,7 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         help='study name (its Kalman study is NAME.kalman)')
     parser.add_argument('--validate', nargs='+', type=Path, default=[], metavar='BAG',
                         help='bags to check the chosen sets on (not tuned on)')
-    parser.add_argument('--estimator', choices=ESTIMATOR_CHOICES, default='sihd2',
+    parser.add_argument('--estimator', choices=ESTIMATOR_CHOICES, default=DEFAULT.name,
                         help='estimator tuned.yaml runs in the node (default %(default)s); '
                         'best: the one of lower steady error on the --validate bags (else '
                         'the tuning bags) at the --min-smoothing floor')

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import functools
 import math
 import os
-from typing import Mapping, Optional, Sequence, TypeVar, Union
+from typing import Any, Mapping, Optional, Sequence, TypeVar, Union
 
 import numpy as np
 
@@ -23,10 +23,11 @@ from sihd_ros.analysis.lag import estimate_lag, lag_caveat
 from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.analysis.rest import REST_SPEED
 from sihd_ros.analysis.transients import Transient, transients
-from sihd_ros.estimation import Cascade, CascadeParams, Estimate
+from sihd_ros.estimation import CascadeParams, Estimate
 from sihd_ros.estimation.domains import inside_shares
 from sihd_ros.estimation.kalman import angle_variance as kalman_angle_variance
-from sihd_ros.estimation.kalman import batch_kalman, KalmanParams
+from sihd_ros.estimation.kalman import KalmanParams
+from sihd_ros.registry import Estimator, estimator_of
 from sihd_ros.tune.data import error_sums, noise_of, Recording
 
 Params = Union[CascadeParams, KalmanParams]
@@ -67,28 +68,29 @@ def relative_error(steady: Mapping[str, float], paper: Mapping[str, float],
 
 def run_method(recording: Recording, params: Params
                ) -> tuple[Estimate, Optional[np.ndarray]]:
-    """Run SIHD-2 (the node's compiled cascade) or the Kalman baseline over a recording.
+    """Run the estimator of ``params`` (the node's compiled filter) over a recording.
 
     Returns:
         The estimate, and for SIHD-2 the (J, 2) inside-domain shares (else None).
     """
-    if isinstance(params, KalmanParams):
-        return batch_kalman(recording.angles, recording.steps, params, recording.reset), None
-    parts = list(_threads().map(lambda joints: _cascade_part(recording, params, joints),
+    method = estimator_of(params)
+    parts = list(_threads().map(lambda joints: _part(recording, method, params, joints),
                                 _joint_groups(len(recording.joint_names))))
     estimate = Estimate(*(np.concatenate([getattr(e, key) for e, _ in parts], axis=1)
                           for key in ('position', 'velocity', 'acceleration')))
-    counts = np.concatenate([count for _, count in parts])
-    return estimate, inside_shares(counts, recording.stepped)
+    counts = [count for _, count in parts if count is not None]
+    if len(counts) < len(parts):  # no projector domains (not SIHD-2)
+        return estimate, None
+    return estimate, inside_shares(np.concatenate(counts), recording.stepped)
 
 
-def _cascade_part(recording: Recording, params: CascadeParams, joints: slice
-                  ) -> tuple[Estimate, np.ndarray]:
-    """Run the cascade over some joints of a recording; returns its inside counts too."""
-    cascade = Cascade(params, joints.stop - joints.start)
-    estimate = cascade.run(recording.angles[:, joints], recording.steps[:, joints],
+def _part(recording: Recording, method: Estimator[Any, Any], params: Params, joints: slice
+          ) -> tuple[Estimate, Optional[np.ndarray]]:
+    """Run the filter over some joints of a recording; returns its inside counts too."""
+    running = method.build(params, joints.stop - joints.start, recording.sample_step)
+    estimate = running.run(recording.angles[:, joints], recording.steps[:, joints],
                            recording.reset[:, joints])
-    return estimate, cascade.inside_count
+    return estimate, method.inside_count(running)
 
 
 def _joint_groups(n_joints: int) -> list[slice]:

@@ -13,10 +13,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sihd_ros.analysis.quantities import UNITS  # noqa: E402
-from sihd_ros.tune.report import BagResult, LABELS  # noqa: E402
+from sihd_ros.registry import KALMAN, SIHD2  # noqa: E402
+from sihd_ros.tune.report import BagResult, LABELS, METHODS  # noqa: E402
 from sihd_ros.tune.search import Point  # noqa: E402
 
-COLOURS = {'paper': 'tab:gray', 'tuned': 'tab:blue', 'kalman': 'tab:orange',
+COLOURS = {'paper': 'tab:gray', 'tuned': 'tab:blue', KALMAN.name: 'tab:orange',
            'reference': 'k'}
 #: Points per curve at most (decimated for the figure only).
 PLOTTED = 20_000
@@ -31,18 +32,18 @@ def pareto(points: dict[str, list[Point]], fronts: dict[str, list[Point]],
     """Every trial, each method's front, eq. 32 and the chosen points, and the floor."""
     figure, axis = plt.subplots(figsize=(8, 5.5))
     figure.subplots_adjust(left=0.1, right=0.97, bottom=0.14, top=0.94)
-    for method, colour in (('sihd2', COLOURS['tuned']), ('kalman', COLOURS['kalman'])):
-        label = 'SIHD-2' if method == 'sihd2' else 'Kalman'
-        finite = [p for p in points[method] if np.isfinite(p.error) and p.noise > 0]
+    for method, colour in ((SIHD2, COLOURS['tuned']), (KALMAN, COLOURS[KALMAN.name])):
+        label = method.label
+        finite = [p for p in points[method.name] if np.isfinite(p.error) and p.noise > 0]
         axis.scatter(_smoothing(finite), [p.error for p in finite], s=8, color=colour,
                      alpha=0.25, label=f'{label} trials')
-        front = fronts[method]
+        front = fronts[method.name]
         axis.plot(_smoothing(front), [p.error for p in front], '-o', color=colour, ms=3,
                   label=f'{label} Pareto front')
-    for name, point, style in (('eq. 32', marks['paper'], '*'),
-                               ('SIHD-2 chosen', marks['tuned'], 'D'),
-                               ('Kalman chosen', marks['kalman'], 's')):
-        colour = 'k' if name == 'eq. 32' else COLOURS['tuned' if 'SIHD' in name else 'kalman']
+    for name, point, style, colour in (
+            ('eq. 32', marks['paper'], '*', 'k'),
+            (f'{SIHD2.label} chosen', marks['tuned'], 'D', COLOURS['tuned']),
+            (f'{KALMAN.label} chosen', marks[KALMAN.name], 's', COLOURS[KALMAN.name])):
         axis.plot(_smoothing([point]), [point.error], style, ms=11, mfc='none', mew=2,
                   color=colour, label=name)
     if min_smoothing > 0:
@@ -83,7 +84,7 @@ def joint(result: BagResult, out: Path, j: int = 0, zoom: float = 1.5) -> Path:
     for column, chosen in enumerate((np.arange(0, reference.rows.size, every), near)):
         rows, t = reference.rows[chosen], t_all[chosen]
         for axis, key in zip(axes[:, column], keys):
-            for method in ('paper', 'tuned', 'kalman'):
+            for method in METHODS:
                 axis.plot(t, getattr(result.estimates[method], key)[rows, j],
                           color=COLOURS[method], linewidth=0.8, label=LABELS[method])
             axis.plot(t, reference.values[key][chosen, j], color=COLOURS['reference'],

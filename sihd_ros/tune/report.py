@@ -14,6 +14,7 @@ from sihd_ros.analysis.transients import BAND, HORIZON
 from sihd_ros.estimation import CascadeParams, Estimate
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
+from sihd_ros.registry import DEFAULT, KALMAN, SIHD2
 from sihd_ros.report_warnings import markdown_lines, ReportWarning
 from sihd_ros.settings import EstimatorConfig, KALMAN_NAMES, SAME_THETA
 from sihd_ros.tune.data import MIN_REST, Recording
@@ -24,11 +25,11 @@ from sihd_ros.tune.search import Point
 from sihd_ros.tune.usability import scored_names
 import yaml
 
-METHODS = ('paper', 'tuned', 'kalman')
-LABELS = {'paper': 'SIHD-2 eq. 32', 'tuned': 'SIHD-2 tuned', 'kalman': 'Kalman (tuned)',
-          'backward_difference': 'backward diff.'}
+METHODS = ('paper', 'tuned', KALMAN.name)
+LABELS = {'paper': f'{SIHD2.label} eq. 32', 'tuned': f'{SIHD2.label} tuned',
+          KALMAN.name: f'{KALMAN.label} (tuned)'}
 #: The report's method of each value of the node's ``estimator``.
-ESTIMATOR_METHODS = {'sihd2': 'tuned', 'kalman': 'kalman'}
+ESTIMATOR_METHODS = {SIHD2.name: 'tuned', KALMAN.name: KALMAN.name}
 
 
 @dataclass(frozen=True)
@@ -173,8 +174,8 @@ class EstimatorChoice:
                 'errors': {k: json_number(v) for k, v in self.errors.items()}}
 
 
-DEFAULT_CHOICE = EstimatorChoice('sihd2', 'the default (--estimator sihd2): SIHD-2 is the '
-                                 "package's reference; the tuned Kalman filter is written "
+DEFAULT_CHOICE = EstimatorChoice(DEFAULT.name, f'the default (--estimator {DEFAULT.name}): '
+                                 f"{DEFAULT.label} is the package's reference; the tuned Kalman filter is written "
                                  'beside it for comparison')
 
 
@@ -199,7 +200,7 @@ def choose_estimator(option: str, results: Sequence[BagResult], quantities: Sequ
     unseen = [r for r in results if r.role in ('held out', 'validation')]
     role = 'held out' if unseen else 'tuning'
     held_out = unseen or [r for r in results if r.role == 'tuning']
-    methods = dict(ESTIMATOR_METHODS, **({} if keep_tuned else {'sihd2': 'paper'}))
+    methods = dict(ESTIMATOR_METHODS, **({} if keep_tuned else {SIHD2.name: 'paper'}))
     errors, smoothing = {}, {}
     for estimator, method in methods.items():
         ratios = [relative_error(r.summary[method].steady_rmse, r.summary['paper'].steady_rmse,
@@ -221,7 +222,8 @@ def choose_estimator(option: str, results: Sequence[BagResult], quantities: Sequ
     chosen = min(eligible or errors, key=lambda e: (errors[e], e != DEFAULT_CHOICE.estimator))
     if not math.isfinite(errors[chosen]):
         return EstimatorChoice(DEFAULT_CHOICE.estimator, f'--estimator best: no finite error '
-                               f'on {where} ({figures}); kept sihd2', role, errors)
+                               f'on {where} ({figures}); kept {DEFAULT_CHOICE.estimator}',
+                               role, errors)
     return EstimatorChoice(chosen, (
         f'--estimator best: {LABELS[methods[chosen]]} has the lower steady error '
         f'on {where}, relative to eq. 32 (worst of {", ".join(quantities)}, geometric '
@@ -262,8 +264,8 @@ def build_report(setup: dict[str, Any], params: dict[str, Any], chosen: dict[str
         **setup,
         'parameters': {
             'paper': params['paper'].to_paper(), 'tuned': params['tuned'].to_paper(),
-            'kalman': {'jerk_density': params['kalman'].jerk_density,
-                       'angle_variance': params['kalman'].angle_variance},
+            KALMAN.name: {'jerk_density': params[KALMAN.name].jerk_density,
+                          'angle_variance': params[KALMAN.name].angle_variance},
         },
         'estimator': choice.as_dict(),
         'trials': trials,
@@ -370,8 +372,8 @@ def markdown(report: dict[str, Any]) -> str:
     lines = ['# sihd_tune report', '',
              f'Tuned on {", ".join(report["tuning_bags"])} against the '
              f'{report["reference"]} reference, objective {report["objective"]} '
-             f'(steady error: step windows left out), {report["trials"]["sihd2"]} SIHD-2 '
-             f'and {report["trials"]["kalman"]} Kalman trials in study '
+             f'(steady error: step windows left out), {report["trials"][SIHD2.name]} {SIHD2.label} '
+             f'and {report["trials"][KALMAN.name]} {KALMAN.label} trials in study '
              f'`{report["study"]}`; chosen: the smoothest set within '
              f'{report["error_margin"]:.0%} of the least error, with smoothing ratio '
              f'normalised to 1 kHz ≥ {report["min_smoothing"]:g} and inside share ≥ '
@@ -382,7 +384,7 @@ def markdown(report: dict[str, Any]) -> str:
     lines += ['## Parameters', '', '| name | eq. 32 | tuned |', '|---|---|---|']
     paper, tuned = report['parameters']['paper'], report['parameters']['tuned']
     lines += [f'| {k} | {paper[k]:.6g} | {tuned[k]:.6g} |' for k in paper]
-    kalman = report['parameters']['kalman']
+    kalman = report['parameters'][KALMAN.name]
     estimator = report['estimator']
     lines += ['', f'Kalman filter: jerk density q = {kalman["jerk_density"]:.4g} rad²/s⁵ '
               f'(tuned), angle variance r = {kalman["angle_variance"]:.4g} rad² (from the '
@@ -403,7 +405,7 @@ def tuned_yaml(config: EstimatorConfig, tuned: CascadeParams, kalman: KalmanPara
     filter's nested as ``kalman:``, as ROS 2 reads ``kalman.jerk_density``);
     ``estimator`` is ``choice``'s.
     """
-    chosen = report['chosen']['sihd2']['figures']
+    chosen = report['chosen'][SIHD2.name]['figures']
     paper = report['paper_pooled']  # pooled over the tuning bags, as the chosen figures
     lines = [f'# Made by sihd_tune on {report["date"]}.',
              f'# Bags: {", ".join(report["tuning_bags"])}; reference: {report["reference"]};'
@@ -427,7 +429,8 @@ def tuned_yaml(config: EstimatorConfig, tuned: CascadeParams, kalman: KalmanPara
             'sample_period': float(config.sample_period), 'max_gap': float(config.max_gap),
             'skip_stale': bool(config.skip_stale), 'estimator': choice.estimator,
             **{name: float(value) for name, value in values.items()},
-            'kalman': {field: float(getattr(kalman, field)) for field in KALMAN_NAMES.values()}}
+            KALMAN.name: {field: float(getattr(kalman, field))
+                          for field in KALMAN_NAMES.values()}}
     lines += textwrap.wrap(f'estimator: {choice.estimator}, {choice.reason}.', 97,
                            initial_indent='# ', subsequent_indent='#   ')
     lines += ['# Load with: sihd_node --ros-args --params-file tuned.yaml, or '

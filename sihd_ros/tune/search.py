@@ -40,6 +40,7 @@ import warnings
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
+from sihd_ros.registry import ESTIMATORS, KALMAN, Range, SIHD2
 from sihd_ros.tune.choices import ALL
 from sihd_ros.tune.data import Recording
 from sihd_ros.tune.objectives import evaluate, Params, relative_error, Summary
@@ -52,60 +53,10 @@ if TYPE_CHECKING:  # Optuna is imported when a search runs
 OPTUNA_HINT = "sihd_tune needs Optuna: pip install 'optuna>=5,<6'"
 
 
-@dataclass(frozen=True)
-class Range:
-    """How one tunable name is sampled: a kind, and the range of the sampled quantity.
-
-    Attributes:
-        kind: ``linear`` or ``log`` (the value itself); ``rate``: θ through
-            (1 − θ)/h (1/s); ``ratio``: θb through (1 − θb)/(1 − θ) of the θ
-            named by ``of`` (1 − θb at most :data:`MAX_ONE_MINUS_THETA`);
-            ``relative``: λ through λ·h/(1 − θ) of the θ named by ``of``;
-            ``bandwidth``: the Kalman q through (q/(r·h))^(1/6) (rad/s).
-        low, high: The sampled quantity's range (log-uniform but ``linear``).
-        of: The θ a ``relative`` λ or a ``ratio`` θb is sampled against.
-    """
-
-    kind: str
-    low: float
-    high: float
-    of: Optional[str] = None
-
-
-#: How each tunable name is sampled, in units that mean the same at every rate
-#: (a dense-search study at 30 Hz–1 kHz: README, Tuning):
-#:
-#: * θa through (1 − θa)/h: inside its first projector domain a stage corrects
-#:   z1 by (1 − θa)·e per step, a gain per second of (1 − θa)/h; the velocity
-#:   optima fall at 5–11 /s at every rate. 1 − θ stays ≤
-#:   :data:`MAX_ONE_MINUS_THETA`; the range holds eq. 32 (θ2 = 0.999 is
-#:   0.03 /s at 30 Hz).
-#: * θ1b through (1 − θ1b)/(1 − θ1), log-uniform around 1 (θ1b = θ1): searched
-#:   apart from θ1 (eq. 27 names two), since at 30 Hz the optimum wants
-#:   1 − θ1b ≈ 1.9 (1 − θ1) and the velocity error falls 2.8×; near 1 elsewhere.
-#:   As a ratio it leaves θ1's own optimum where it is (sampled absolutely, as
-#:   (1 − θ1b)/h², it moved it and lost at 100 Hz).
-#: * λ1, λ3 relative to their stage's (1 − θa)/h: at λ·h/(1 − θa) ≥ ≈1 the
-#:   first domain holds and λ has no effect at all, below it the explicit branch
-#:   acts; the same figure at every rate.
-#: * λ2, λ4 absolute: they act as continuous-time gains (λ2 optima ≈ 1e3 at
-#:   every rate).
-SIHD_SPACE = {
-    'alpha': Range('linear', 0.5, 0.999),
-    'mu': Range('log', 0.1, 10.0),
-    'theta_1': Range('rate', 0.01, 1000.0),
-    'theta_1b': Range('ratio', 0.2, 5.0, of='theta_1'),
-    'lambda_1': Range('relative', 1.0, 1e5, of='theta_1'),
-    'lambda_2': Range('log', 10.0, 1e6),
-    'theta_2': Range('rate', 0.01, 1000.0),
-    'theta_2b': Range('rate', 0.01, 1000.0),
-    'lambda_3': Range('relative', 0.3, 1e5, of='theta_2'),
-    'lambda_4': Range('log', 1.0, 1e5),
-}
-#: The Kalman baseline's jerk density q (rad²/s⁵) through its bandwidth
-#: ω = (q / (r·h))^(1/6) rad/s (the angle noise density r·h), log-uniform, at
-#: most π/h; r is estimated from the data. The optima fall at 19–37 rad/s.
-KALMAN_SPACE = {'jerk_density': Range('bandwidth', 3.0, 300.0)}
+#: How each tunable name is sampled (:class:`~sihd_ros.registry.Range`): the
+#: estimators' search spaces, in units that mean the same at every rate.
+SIHD_SPACE = SIHD2.space
+KALMAN_SPACE = KALMAN.space
 #: Largest 1 − θ sampled (θ ≥ 0.05).
 MAX_ONE_MINUS_THETA = 0.95
 #: Starting points tried first: eq. 32 itself and the one-number hand changes
@@ -222,7 +173,7 @@ class Task:
 
     Attributes:
         recordings: The tuning bags.
-        method: ``sihd2`` or ``kalman``.
+        method: The estimator's name (:data:`~sihd_ros.registry.ESTIMATORS`).
         names: Names tuned (SIHD-2), or the Kalman space's.
         base: Parameters of the names not tuned (SIHD-2).
         angle_variance: r of the Kalman baseline (rad²).
@@ -257,8 +208,8 @@ class Task:
         Eq. 32's θ1b = 0.9 sits on the top of its range at 1 kHz, and a base
         ``--params`` set may sit outside: a starting point must be a trial as given.
         """
-        if self.method == 'kalman':
-            return dimensions(KALMAN_SPACE, self.step)
+        if self.method != SIHD2.name:
+            return dimensions(ESTIMATORS[self.method].space, self.step)
         space = dimensions({name: SIHD_SPACE[name] for name in self.names}, self.step)
         starts = [self._sampled(space, point) for point in self.starting_points]
         return tuple(replace(
@@ -268,7 +219,7 @@ class Task:
     @property
     def starting_points(self) -> tuple[dict[str, float], ...]:
         """The :data:`HAND_POINTS` within the tuned names (SIHD-2), tried first."""
-        if self.method != 'sihd2':
+        if self.method != SIHD2.name:
             return ()
         return tuple(p for p in HAND_POINTS if set(p) <= set(self.names))
 
@@ -279,7 +230,7 @@ class Task:
         for d in self.space:  # a relative λ after its θ
             theta = plain.get(d.of, paper[d.of]) if d.of else math.nan
             plain[d.name] = d.value(values[d.key], self.step, self.angle_variance, theta)
-        if self.method == 'kalman':
+        if self.method == KALMAN.name:
             return KalmanParams(jerk_density=plain['jerk_density'],
                                 angle_variance=self.angle_variance)
         return with_values(self.base, plain)

@@ -20,6 +20,7 @@ import numpy as np
 from sihd_ros.bags.reader import BagError
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.progress import progress_bar
+from sihd_ros.registry import KALMAN, SIHD2
 from sihd_ros.report_warnings import print_warnings
 from sihd_ros.settings import EstimatorConfig
 from sihd_ros.tune import search
@@ -36,6 +37,8 @@ __all__ = ['Outcome', 'read_recordings', 'tune', 'write_outputs']
 #: Kalman trials per SIHD-2 trial (one parameter to search, against eight), and the least.
 KALMAN_SHARE = 0.25
 KALMAN_TRIALS = 30
+#: The estimators tuned, each in its own study (SIHD-2's first: the tasks' order).
+TUNED = (SIHD2.name, KALMAN.name)
 
 
 @dataclass(frozen=True)
@@ -109,10 +112,10 @@ def _quantities(objective: Optional[str], recordings: Sequence[Recording]) -> tu
 def _search(options: TuneOptions, tasks: Sequence[search.Task], setup: dict[str, Any]
             ) -> dict[str, list[search.Point]]:
     """Run both studies; returns every finished trial per method."""
-    trials = {'sihd2': options.trials,
-              'kalman': max(KALMAN_TRIALS, round(KALMAN_SHARE * options.trials))}
-    jobs = [(tasks[0], options.study, trials['sihd2']),
-            (tasks[1], f'{options.study}.kalman', trials['kalman'])]
+    trials = {SIHD2.name: options.trials,
+              KALMAN.name: max(KALMAN_TRIALS, round(KALMAN_SHARE * options.trials))}
+    jobs = [(tasks[0], options.study, trials[SIHD2.name]),
+            (tasks[1], f'{options.study}.{KALMAN.name}', trials[KALMAN.name])]
     with tempfile.TemporaryDirectory(prefix='sihd_tune.') as scratch:
         journal = (Path(scratch) / 'journal.log'
                    if options.storage is None and options.jobs > 1 else None)
@@ -120,7 +123,7 @@ def _search(options: TuneOptions, tasks: Sequence[search.Task], setup: dict[str,
         with progress_bar('trials', total=sum(trials.values()), unit='trial') as advance:
             studies = search.run_workers(jobs, spec, options.jobs, setup, options.seed,
                                          advance)
-        return {m: search.points(s) for m, s in zip(('sihd2', 'kalman'), studies)}
+        return {m: search.points(s) for m, s in zip(TUNED, studies)}
 
 
 def _choose(options: TuneOptions, every: dict[str, list[search.Point]],
@@ -189,16 +192,16 @@ def tune(options: TuneOptions, config: EstimatorConfig) -> Outcome:
     step = float(np.median([r.sample_step for r in tuning]))
     tasks = [search.Task(tuple(searched), method, options.names, config.params, variance,
                          quantities, paper.steady_rmse, options.min_smoothing, step,
-                         options.max_overshoot if method == 'sihd2' else None)
-             for method in ('sihd2', 'kalman')]
+                         options.max_overshoot if method == SIHD2.name else None)
+             for method in TUNED]
     setup = {'bags': [str(b.resolve()) for b in options.bags], 'reference': kinds,
              'quantities': list(quantities), 'tuned': list(options.names),
              'min_smoothing': options.min_smoothing, 'joints': list(config.joint_names),
              'holdout': options.holdout, 'max_overshoot': options.max_overshoot}
     every = _search(options, tasks, setup)
     chosen = _choose(options, every, quantities)
-    params = {'paper': config.params, 'tuned': tasks[0].params(chosen['sihd2'].values),
-              'kalman': tasks[1].params(chosen['kalman'].values)}
+    params = {'paper': config.params, 'tuned': tasks[0].params(chosen[SIHD2.name].values),
+              KALMAN.name: tasks[1].params(chosen[KALMAN.name].values)}
     decision = decide(held + checking, params, quantities)
     results = [compare(r, 'tuning', params) for r in searched]
     results += [compare(r, 'held out', params) for r in held]
@@ -225,7 +228,7 @@ def write_outputs(outcome: Outcome, folder: Path, min_smoothing: float, plots: b
     report = outcome.report
     folder.mkdir()
     (folder / 'tuned.yaml').write_text(tuned_yaml(outcome.config, outcome.written,
-                                                  outcome.params['kalman'], report,
+                                                  outcome.params[KALMAN.name], report,
                                                   outcome.choice))
     (folder / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
     (folder / 'report.md').write_text(markdown(report))
@@ -233,8 +236,8 @@ def write_outputs(outcome: Outcome, folder: Path, min_smoothing: float, plots: b
         from sihd_ros.tune import plots as figures  # matplotlib only when drawing
         out = folder / 'figures'
         out.mkdir()
-        marks = {'paper': outcome.paper_point, 'tuned': outcome.chosen['sihd2'],
-                 'kalman': outcome.chosen['kalman']}
+        marks = {'paper': outcome.paper_point, 'tuned': outcome.chosen[SIHD2.name],
+                 KALMAN.name: outcome.chosen[KALMAN.name]}
         figures.pareto(outcome.every, outcome.fronts, marks, min_smoothing, out)
         for result in outcome.results:
             figures.joint(result, out)

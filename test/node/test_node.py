@@ -16,8 +16,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from sihd_ros.estimation import batch_cascade, CascadeParams
-from sihd_ros.estimation.kalman import batch_kalman, KalmanParams
+from sihd_ros.estimation import batch_cascade, Cascade, CascadeParams
+from sihd_ros.estimation.kalman import KalmanFilter, KalmanParams
 from sihd_ros.live import EstimateRecorder, spin_until
 from sihd_ros.node import SihdNode
 from sihd_ros.settings import load_parameters, SETTINGS
@@ -155,10 +155,10 @@ def test_parameters_through_the_real_services(graph) -> None:
     assert node.estimator.config.params == CascadeParams.paper()
     assert set_parameter(executor, node, client, 'theta_1', 0.5).successful
     assert node.estimator.config.params.velocity.theta_a == 0.5
-    assert node.estimator.cascade.params.velocity.theta_b == 0.5
+    assert node.estimator.filter.params.velocity.theta_b == 0.5
     assert set_parameter(executor, node, client, 'joint_names', ['a', 'b']).successful
     assert node.estimator.joint_names == ('a', 'b')
-    assert node.estimator.cascade.n_joints == 2
+    assert node.estimator.filter.n_joints == 2
 
 
 def test_every_setting_is_declared_with_a_description(graph) -> None:
@@ -392,7 +392,7 @@ def test_bad_input_is_logged_by_reason_and_throttled(graph, capfd) -> None:
 
 
 def test_switching_estimator_over_the_parameter_service(graph) -> None:
-    """SIHD-2, then Kalman from the next sample on (each joint re-initialised), bit for bit."""
+    """SIHD-2, then Kalman from the next sample on (each joint's state carried), bit for bit."""
     from diagnostic_msgs.msg import DiagnosticArray
     node, publisher, recorder, executor = graph
     client = recorder.create_client(SetParameters, '/sihd_node/set_parameters')
@@ -420,24 +420,28 @@ def test_switching_estimator_over_the_parameter_service(graph) -> None:
     publish(range(100, 150))
     seen = len(reports)
     assert set_parameter(executor, node, client, 'estimator', 'kalman').successful
-    assert node.estimator.config.estimator == 'kalman' and node.estimator.cascade is None
+    assert node.estimator.config.estimator == 'kalman' and node.estimator.inside_count is None
     publish(range(150, n))
     got = np.full((3, n, 8), np.nan)
     for stamp, _, names, values in recorder.messages:
         assert names == NAMES
         got[:, (stamp - START_NS) // H_NS] = values
     y = motor / 8.0
-    before = batch_cascade(y[:150], 1e-3, CascadeParams.paper())
-    after = batch_kalman(y[150:], 1e-3, KalmanParams())  # from the first sample after the switch
+    cascade = Cascade(CascadeParams.paper(), 8)
+    before = cascade.run(y[:150], 1e-3)
+    kalman = KalmanFilter(KalmanParams(), 8, 1e-3)
+    kalman.start_from(cascade.motion())  # each joint continues from the cascade's state
+    after = kalman.run(y[150:], 1e-3)
     for i, name in enumerate(('position', 'velocity', 'acceleration')):
         np.testing.assert_array_equal(got[i, :150], getattr(before, name))
         np.testing.assert_array_equal(got[i, 150:], getattr(after, name))
     assert node.estimator.resets() == 0 and not node.rejected()
     # The first report after the switch says it (others may follow while this waits).
     assert spin_until(executor, lambda: len(reports) > seen + 1, 5.0)
-    said = [r[''] for r in reports[seen:] if 're-initialised' in r['']]
-    assert len(said) == 1 and 'every joint re-initialised (estimator SIHD-2 -> Kalman)' in said[0]
+    said = [r[''] for r in reports[seen:] if 'switch' in r['']]
+    assert len(said) == 1 and 'bumpless switch (estimator SIHD-2 -> Kalman)' in said[0]
     values = reports[-1]
-    assert values['estimator'] == 'kalman' and values['reinitialisations'] == '1'
+    assert values['estimator'] == 'kalman' and values['reinitialisations'] == '0'
+    assert values['bumpless_switches'] == '1'
     assert values['winch_1.estimator'] == 'kalman'
     assert not [key for key in values if 'inside_first_domain' in key]  # SIHD-2's only
