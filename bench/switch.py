@@ -1,4 +1,4 @@
-"""Run-time switches on moving joints: bumpless (each joint's state carried) against a cold restart.
+"""Run-time switches on moving joints: bumpless (each joint's state carried) vs a cold restart.
 
 Simulated 8-joint recordings (exact truth), at 1 kHz and 100 Hz, fast
 reversals (0.4 s moves) and the paper-like run: SIHD-2 eq. 32 -> Kalman
@@ -34,14 +34,14 @@ SCENARIOS: dict[str, Callable[[], Trajectory]] = {'reversals': reversals, 'paper
 
 
 def kalman(bandwidth: float, step: float) -> dict[str, Any]:
-    """Settings of the Kalman filter of ``bandwidth`` (rad/s) at ``step`` (s)."""
+    """Return the settings of the Kalman filter of ``bandwidth`` (rad/s) at ``step`` (s)."""
     return {'estimator': KALMAN.name, 'kalman.angle_variance': ANGLE_VARIANCE,
             'kalman.jerk_density': bandwidth ** 6 * ANGLE_VARIANCE * step}
 
 
 def velocity(recording: Recording, configs: Sequence[dict[str, Any]], rows: Sequence[int],
              cold: bool) -> np.ndarray:
-    """(T, J) velocity estimates, switching to ``configs[i + 1]`` at ``rows[i]``."""
+    """Return (T, J) velocity estimates, switching to ``configs[i + 1]`` at ``rows[i]``."""
     estimator = WinchEstimator(EstimatorConfig.from_values(configs[0]))
     edges = [0, *rows, recording.stamps_ns.size]
     parts = []
@@ -88,7 +88,7 @@ def case(scenario: str, step: float) -> None:
 def main() -> None:
     """Print the table."""
     print(f'velocity RMSE (rad/s) against the truth over the first {WINDOW} s after each '
-          'switch, 8 joints pooled; jump: largest change of a joint\'s velocity estimate '
+          "switch, 8 joints pooled; jump: largest change of a joint's velocity estimate "
           'at the switch sample (rad/s)')
     print('| run | rate | switch | speed there (rad/s) | bumpless | cold restart | '
           'target settled | jump bumpless | jump cold |')

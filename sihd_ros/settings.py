@@ -122,7 +122,7 @@ SETTINGS: tuple[Setting, ...] = (
             'with a new stamp, so the estimator steps over the real update interval'),
     Setting('estimator', DEFAULT.name, 'Estimator of every joint: sihd2 (the SIHD-2 cascade '
             'of the parameters below) or kalman (constant-acceleration Kalman filter, '
-            'kalman.*); a change carries each joint\'s angle, velocity and acceleration '
+            "kalman.*); a change carries each joint's angle, velocity and acceleration "
             'into the new filter (bumpless)', choices=ESTIMATORS),
     _paper_setting('alpha', 'Homogeneity exponent of both stages (eq. 27)'),
     _paper_setting('mu', 'Scaling gain of both stages'),
@@ -136,10 +136,12 @@ SETTINGS: tuple[Setting, ...] = (
     _paper_setting('theta_2b', 'Advanced: stage 2 noise parameter of projector N2'),
     Setting('kalman.jerk_density', KalmanParams().jerk_density, 'Kalman filter: spectral '
             'density q of the white jerk (rad²/s⁵); larger follows faster, noisier; a change '
-            'carries each joint\'s state (bumpless)', 0.0, math.inf, low_open=True, high_open=True),
+            "carries each joint's state (bumpless)", 0.0, math.inf, low_open=True,
+            high_open=True),
     Setting('kalman.angle_variance', KalmanParams().angle_variance, 'Kalman filter: '
             'variance r of the output-shaft angle measurement (rad²); larger smooths more; a '
-            'change carries each joint\'s state (bumpless)', 0.0, math.inf, low_open=True, high_open=True),
+            "change carries each joint's state (bumpless)", 0.0, math.inf, low_open=True,
+            high_open=True),
     Setting('qos_reliability', 'best_effort', 'Input QoS reliability: best_effort '
             'receives from reliable and best-effort publishers', choices=(
                 'best_effort', 'reliable'), estimator=False),

@@ -5,10 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sihd_ros.estimation import Cascade, timing
+from scipy.linalg import solve_discrete_are
+from sihd_ros.estimation import Cascade, CascadeParams, timing
 from sihd_ros.estimation.kalman import batch_kalman, KalmanFilter, KalmanParams
-from sihd_ros.estimator import map_joints, Restart, WinchEstimator
+from sihd_ros.estimation.motion import JointMotion
+from sihd_ros.estimator import map_joints, Restart, Result, WinchEstimator
 from sihd_ros.settings import EstimatorConfig, ESTIMATORS
+from sihd_ros.sim.measurement import Measurement
+from sihd_ros.sim.recording import Recording, simulate
+from sihd_ros.sim.scenarios import HOME
+from sihd_ros.sim.trajectory import moves
 
 INDEX = {'a': 0, 'b': 1, 'c': 2}
 
@@ -234,3 +240,124 @@ def test_a_joint_without_a_state_still_waits_for_its_first_sample_after_a_switch
     result = node.process(np.array([3]) * 10 ** 6, np.array([[1.2, 5.0]]))
     assert result.status[0].tolist() == [timing.ACCEPTED, timing.FIRST]
     assert result.estimate.position[0, 1] == 5.0 / config.gear_ratio
+
+
+#: Switch instants (s) of the moving recording, each while every joint moves.
+SWITCH_TIMES = (0.8, 2.0, 3.2)
+
+
+@pytest.fixture(scope='module')
+def moving() -> Recording:
+    """4 s of CRAFT at 1 kHz: three 1.2 s moves, the switches in their middles."""
+    plan = [('hold', 0.2), ('move', 1.2, (0.5, 0.3, 1.5, 0.0, 0.0, 0.1)),
+            ('move', 1.2, (-0.4, 0.5, 1.3, 0.05, 0.0, -0.1)), ('move', 1.2, HOME),
+            ('hold', 0.4)]
+    return simulate(moves(plan, HOME), Measurement(), seed=11)
+
+
+def switch_configs() -> list[EstimatorConfig]:
+    """SIHD-2 eq. 32 -> Kalman -> Kalman of another noise model -> SIHD-2."""
+    r = (Measurement().noise_std / 8) ** 2
+    kalman = {'estimator': 'kalman', 'kalman.angle_variance': r}
+    return [EstimatorConfig.from_values(values) for values in (
+        {}, {**kalman, 'kalman.jerk_density': 30.0 ** 6 * r * 1e-3},
+        {**kalman, 'kalman.jerk_density': 60.0 ** 6 * r * 1e-3}, {})]
+
+
+def run_switching(recording: Recording, configs: list[EstimatorConfig], cold: bool = False
+                  ) -> tuple[list[Result], list[int]]:
+    """Run the configurations in turn, switching at :data:`SWITCH_TIMES` (or restarting cold)."""
+    seconds = (recording.stamps_ns - recording.stamps_ns[0]) * 1e-9
+    rows = [int(np.searchsorted(seconds, t)) for t in SWITCH_TIMES]
+    estimator = WinchEstimator(configs[0])
+    results = []
+    for i, (start, stop) in enumerate(zip([0, *rows], [*rows, seconds.size])):
+        if i and cold:
+            estimator = WinchEstimator(configs[i])
+        elif i:
+            assert estimator.reconfigure(configs[i]) == Restart.SWITCH
+        results.append(estimator.process(recording.stamps_ns[start:stop],
+                                         recording.encoder[start:stop]))
+    return results, rows
+
+
+def test_each_switch_equals_the_target_filter_run_from_the_carried_state(moving) -> None:
+    """The node's switches against the core filters, each started from its predecessor's state."""
+    configs = switch_configs()
+    results, rows = run_switching(moving, configs)
+    assert all(np.abs(moving.velocity[row]).min() > 1.0 for row in rows)  # every joint moves
+    previous = None
+    for config, result in zip(configs, results):
+        if config.estimator == 'kalman':
+            target = KalmanFilter(config.kalman, 8, config.sample_period)
+        else:
+            target = Cascade(config.params, 8, config.sample_period)
+        if previous is not None:
+            carried = previous.motion()
+            assert carried.known.all()
+            target.start_from(carried)
+            assert target.initialised.all()
+        want = target.run(result.angles, result.steps, result.reset)  # the samples it took
+        for name in ('position', 'velocity', 'acceleration'):
+            np.testing.assert_array_equal(getattr(result.estimate, name), getattr(want, name))
+        # After a switch no joint starts again: every sample is a step from the carried state.
+        assert previous is None or (result.status == timing.ACCEPTED).all()
+        previous = target
+
+
+def test_start_from_sets_the_state_each_filter_documents() -> None:
+    motion = JointMotion(np.array([1.0, 2.0, 3.0]), np.array([0.5, -0.5, 9.0]),
+                         np.array([4.0, 5.0, 6.0]), np.array([True, True, False]))
+    cascade = Cascade(CascadeParams.paper(), 3)
+    cascade.start_from(motion)
+    # Stage 1 (z1, z2) = (angle, velocity), stage 2 (z1, z2) = (velocity, acceleration).
+    np.testing.assert_array_equal(cascade.state[:2], [[1.0, 0.5, 0.5, 4.0],
+                                                      [2.0, -0.5, -0.5, 5.0]])
+    assert cascade.initialised.tolist() == [True, True, False]
+    params = KalmanParams(jerk_density=50.0, angle_variance=4e-8)
+    kalman = KalmanFilter(params, 3, 1e-3)
+    kalman.start_from(motion)
+    assert kalman.initialised.tolist() == [True, True, False]
+    np.testing.assert_array_equal(kalman.state[:2, :3], [[1.0, 0.5, 4.0], [2.0, -0.5, 5.0]])
+    # The velocity and acceleration block: the posterior of the steady Riccati solution
+    # (scipy's, not the kernel's), the angle uncorrelated and much less certain than r.
+    h, q, r = 1e-3, params.jerk_density, params.angle_variance
+    transition = np.array([[1, h, h * h / 2], [0, 1, h], [0, 0, 1]])
+    noise = q * np.array([[h ** 5 / 20, h ** 4 / 8, h ** 3 / 6],
+                          [h ** 4 / 8, h ** 3 / 3, h * h / 2], [h ** 3 / 6, h * h / 2, h]])
+    observe = np.array([[1.0, 0.0, 0.0]])
+    predicted = solve_discrete_are(transition.T, observe.T, noise, np.array([[r]]))
+    gain = predicted @ observe.T / (predicted[0, 0] + r)
+    posterior = (np.eye(3) - gain @ observe) @ predicted
+    p = kalman.state[0, 3:]
+    np.testing.assert_allclose(p[3:], posterior[[1, 1, 2], [1, 2, 2]], rtol=1e-6)
+    assert p[1] == p[2] == 0.0 and p[0] > 1e5 * r
+
+
+def test_no_jump_at_a_switch_unlike_a_cold_restart(moving) -> None:
+    """Per joint, over 50 ms either side of each switch.
+
+    The estimate steps at the switch no more than either filter does from one
+    sample to the next, and its error against the truth is at most twice the
+    larger of the error just before and the target filter's own there (run
+    from the start); a cold restart fails both.
+    """
+    configs = switch_configs()
+    results, rows = run_switching(moving, configs)
+    cold, _ = run_switching(moving, configs, cold=True)
+    velocity = np.concatenate([r.estimate.velocity for r in results])
+    restarted = np.concatenate([r.estimate.velocity for r in cold])
+    truth = moving.velocity
+    for i, row in enumerate(rows):
+        before, after = slice(row - 50, row), slice(row, row + 50)
+        settled = WinchEstimator(configs[i + 1]).process(moving.stamps_ns, moving.encoder)
+        bound = 2 * np.maximum(np.abs(velocity[before] - truth[before]).max(axis=0),
+                               np.abs(settled.estimate.velocity[after] - truth[after]).max(axis=0))
+        steps = np.abs(np.diff(velocity, axis=0))
+        usual = np.maximum(steps[row - 51:row - 1].max(axis=0), steps[row:row + 50].max(axis=0))
+        assert (steps[row - 1] <= 1.5 * usual).all(), (row, steps[row - 1], usual)
+        assert (np.abs(velocity[after] - truth[after]).max(axis=0) <= bound).all(), row
+        # The cold restart starts again from rest (velocity 0): a jump at every joint.
+        assert (restarted[row] == 0.0).all()
+        assert (np.abs(restarted[row] - velocity[row - 1]) > 1.5 * usual).all()
+        assert (np.abs(restarted[after] - truth[after]).max(axis=0) > bound).any(), row

@@ -22,9 +22,9 @@ from sihd_ros.bags.reader import JointStates
 from sihd_ros.estimation import timing
 from sihd_ros.estimation.domains import inside_shares, MIN_INSIDE_SHARE
 from sihd_ros.messages.names import NODE_ESTIMATES, NODE_STATES
+from sihd_ros.registry import SIHD2
 from sihd_ros.replay.methods import LABELS
 from sihd_ros.replay.pipeline import Replayed, ReplayOptions
-from sihd_ros.registry import SIHD2
 from sihd_ros.report_warnings import (DEGENERATE_PROJECTOR, DIOP_NOT_COVERED, LAG_UNDEFINED,
                                       markdown_lines, ReportWarning, SIGMA_WINDOW_MOVED,
                                       STALE_SAMPLES, UNEVEN_SAMPLING)

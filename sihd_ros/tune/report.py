@@ -175,8 +175,8 @@ class EstimatorChoice:
 
 
 DEFAULT_CHOICE = EstimatorChoice(DEFAULT.name, f'the default (--estimator {DEFAULT.name}): '
-                                 f"{DEFAULT.label} is the package's reference; the tuned Kalman filter is written "
-                                 'beside it for comparison')
+                                 f"{DEFAULT.label} is the package's reference; the tuned "
+                                 f'{KALMAN.label} filter is written beside it for comparison')
 
 
 def choose_estimator(option: str, results: Sequence[BagResult], quantities: Sequence[str],
@@ -372,8 +372,8 @@ def markdown(report: dict[str, Any]) -> str:
     lines = ['# sihd_tune report', '',
              f'Tuned on {", ".join(report["tuning_bags"])} against the '
              f'{report["reference"]} reference, objective {report["objective"]} '
-             f'(steady error: step windows left out), {report["trials"][SIHD2.name]} {SIHD2.label} '
-             f'and {report["trials"][KALMAN.name]} {KALMAN.label} trials in study '
+             f'(steady error: step windows left out), {report["trials"][SIHD2.name]} '
+             f'{SIHD2.label} and {report["trials"][KALMAN.name]} {KALMAN.label} trials in study '
              f'`{report["study"]}`; chosen: the smoothest set within '
              f'{report["error_margin"]:.0%} of the least error, with smoothing ratio '
              f'normalised to 1 kHz ≥ {report["min_smoothing"]:g} and inside share ≥ '
