@@ -174,7 +174,7 @@ class WinchEstimator:
         (the states would be in other units or order).
 
         Returns:
-            What was re-initialised.
+            What changed beyond parameters in place.
         """
         if (config.joint_names != self._config.joint_names
                 or config.gear_ratio != self._config.gear_ratio):

@@ -131,7 +131,7 @@ class SihdNode(Node):
         self.reinitialisations = 0
         #: Run-time bumpless switches (another estimator or Kalman noise model).
         self.switches = 0
-        self._reinitialised: Optional[str] = None  # said in the next diagnostics
+        self._reconfigured: Optional[str] = None  # said in the next diagnostics
         self._period_start = self._snapshot()
         # After subscribing: DDS matches the endpoints while the kernels load from
         # numba's cache; samples arriving meanwhile wait in the input queue.
@@ -187,18 +187,18 @@ class SihdNode(Node):
             change = (f'estimator {before} -> {after}' if after != before
                       else f'new {after} parameters')
             self.switches += 1
-            self._reinitialised = f'bumpless switch ({change})'
-            self.get_logger().info(f'{self._reinitialised}: each joint continues from its '
+            self._reconfigured = f'bumpless switch ({change})'
+            self.get_logger().info(f'{self._reconfigured}: each joint continues from its '
                                    'angle, velocity and acceleration')
         elif restart == Restart.ALL:
             self.decoder = self._decoder()
             self._layouts = {}
             self._rejected_logged = 0
             self.reinitialisations += 1
-            self._reinitialised = (f'every joint re-initialised (joints '
+            self._reconfigured = (f'every joint re-initialised (joints '
                                    f'{list(self.estimator.joint_names)}, gear ratio '
                                    f'{self.estimator.config.gear_ratio:g})')
-            self.get_logger().info(f'{self._reinitialised}: each starts from its next sample')
+            self.get_logger().info(f'{self._reconfigured}: each starts from its next sample')
         if restart:
             self._period_start = self._snapshot()
 
@@ -314,9 +314,9 @@ class SihdNode(Node):
         if period_received and period_rejected / period_received > REJECTED_ERROR_SHARE:
             level = DiagnosticStatus.ERROR
             text = f'{period_rejected} of {period_received} messages rejected'
-        if self._reinitialised is not None:  # since the last report
-            text = f'{text}; {self._reinitialised}'
-            self._reinitialised = None
+        if self._reconfigured is not None:  # since the last report
+            text = f'{text}; {self._reconfigured}'
+            self._reconfigured = None
         times = self.callback_times[:min(self.callbacks, TIMING_WINDOW)] / 1e3
         estimator = self.estimator.config.estimator
         values = {

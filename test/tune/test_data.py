@@ -32,7 +32,7 @@ def test_a_trial_is_the_node_estimator(faulty_bag) -> None:
     # The share's denominator counted by the node: its accepted, non-initialising samples.
     stepped = node.status_count[:, [timing.ACCEPTED, timing.ZERO_STAMP]].sum(axis=1)
     assert (stepped > 0).all() and (stepped < states.stamps_ns.size).all()  # resets at gaps
-    np.testing.assert_allclose(shares, node.cascade.inside_count / stepped[:, None])
+    np.testing.assert_allclose(shares, node.inside_count / stepped[:, None])
 
 
 def test_truth_reference_rules(paper_bag) -> None:
