@@ -392,7 +392,7 @@ def test_bad_input_is_logged_by_reason_and_throttled(graph, capfd) -> None:
 
 
 def test_switching_estimator_over_the_parameter_service(graph) -> None:
-    """SIHD-2, then Kalman from the next sample on (each joint's state carried), bit for bit."""
+    """SIHD-2 -> Kalman -> new Kalman noise -> SIHD-2, each joint's state carried, bit for bit."""
     from diagnostic_msgs.msg import DiagnosticArray
     node, publisher, recorder, executor = graph
     client = recorder.create_client(SetParameters, '/sihd_node/set_parameters')
@@ -401,7 +401,7 @@ def test_switching_estimator_over_the_parameter_service(graph) -> None:
     recorder.create_subscription(DiagnosticArray, '/diagnostics', lambda m: reports.append(
         {kv.key: kv.value for kv in m.status[0].values} | {'': m.status[0].message})
         if m.status[0].name.startswith(f'{node.get_name()}:') else None, 10)
-    n = 300
+    n = 400
     t = np.arange(n) * 1e-3
     motor = 8 * (50 + np.sin(5 * t)[:, None] * np.arange(1, 9))
     stamps = START_NS + np.arange(n) * H_NS
@@ -421,21 +421,7 @@ def test_switching_estimator_over_the_parameter_service(graph) -> None:
     seen = len(reports)
     assert set_parameter(executor, node, client, 'estimator', 'kalman').successful
     assert node.estimator.config.estimator == 'kalman' and node.estimator.inside_count is None
-    publish(range(150, n))
-    got = np.full((3, n, 8), np.nan)
-    for stamp, _, names, values in recorder.messages:
-        assert names == NAMES
-        got[:, (stamp - START_NS) // H_NS] = values
-    y = motor / 8.0
-    cascade = Cascade(CascadeParams.paper(), 8)
-    before = cascade.run(y[:150], 1e-3)
-    kalman = KalmanFilter(KalmanParams(), 8, 1e-3)
-    kalman.start_from(cascade.motion())  # each joint continues from the cascade's state
-    after = kalman.run(y[150:], 1e-3)
-    for i, name in enumerate(('position', 'velocity', 'acceleration')):
-        np.testing.assert_array_equal(got[i, :150], getattr(before, name))
-        np.testing.assert_array_equal(got[i, 150:], getattr(after, name))
-    assert node.estimator.resets() == 0 and not node.rejected()
+    publish(range(150, 250))
     # The first report after the switch says it (others may follow while this waits).
     assert spin_until(executor, lambda: len(reports) > seen + 1, 5.0)
     said = [r[''] for r in reports[seen:] if 'switch' in r['']]
@@ -445,3 +431,27 @@ def test_switching_estimator_over_the_parameter_service(graph) -> None:
     assert values['bumpless_switches'] == '1'
     assert values['winch_1.estimator'] == 'kalman'
     assert not [key for key in values if 'inside_first_domain' in key]  # SIHD-2's only
+    assert set_parameter(executor, node, client, 'kalman.jerk_density', 20.0).successful
+    publish(range(250, 330))
+    assert set_parameter(executor, node, client, 'estimator', 'sihd2').successful
+    publish(range(330, n))
+    got = np.full((3, n, 8), np.nan)
+    for stamp, _, names, values in recorder.messages:
+        assert names == NAMES
+        got[:, (stamp - START_NS) // H_NS] = values
+    # The core filters, each started from the state its predecessor carried.
+    y = motor / 8.0
+    chain = [(Cascade(CascadeParams.paper(), 8), slice(0, 150)),
+             (KalmanFilter(KalmanParams(), 8, 1e-3), slice(150, 250)),
+             (KalmanFilter(KalmanParams(jerk_density=20.0), 8, 1e-3), slice(250, 330)),
+             (Cascade(CascadeParams.paper(), 8), slice(330, n))]
+    previous = None
+    for target, rows in chain:
+        if previous is not None:
+            target.start_from(previous.motion())
+        want = target.run(y[rows], 1e-3)
+        for i, name in enumerate(('position', 'velocity', 'acceleration')):
+            np.testing.assert_array_equal(got[i, rows], getattr(want, name))
+        previous = target
+    assert node.estimator.resets() == 0 and not node.rejected()
+    assert node.switches == 3 and node.reinitialisations == 0
