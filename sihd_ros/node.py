@@ -196,8 +196,8 @@ class SihdNode(Node):
             self._rejected_logged = 0
             self.reinitialisations += 1
             self._reconfigured = (f'every joint re-initialised (joints '
-                                   f'{list(self.estimator.joint_names)}, gear ratio '
-                                   f'{self.estimator.config.gear_ratio:g})')
+                                  f'{list(self.estimator.joint_names)}, gear ratio '
+                                  f'{self.estimator.config.gear_ratio:g})')
             self.get_logger().info(f'{self._reconfigured}: each starts from its next sample')
         if restart:
             self._period_start = self._snapshot()
