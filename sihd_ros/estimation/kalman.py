@@ -176,18 +176,18 @@ class KalmanFilter:
         return JointMotion(self._state[:, 0].copy(), self._state[:, 1].copy(),
                            self._state[:, 2].copy(), ~self._pending)
 
-    def start_from(self, motion: JointMotion, step: Optional[float] = None) -> None:
+    def start_from(self, motion: JointMotion) -> None:
         """Continue each known joint from ``motion``; the others wait for their next sample.
 
         A known joint takes x = (angle, velocity, acceleration) and a prior
         covariance: velocity and acceleration as uncertain as this noise model
-        settles to at ``step`` (s; default the constructor's ``h``)
-        (:func:`steady_covariance`), so their gains are soon those of a filter
-        that has run for long; the angle uncorrelated with them and
-        :data:`CARRIED_ANGLE_PRIOR` × r uncertain, since another filter's angle
-        may lag the measurement (eq. 32's does by about 10·h·its velocity
-        error): the next sample sets the angle and leaves velocity and
-        acceleration as carried, so the estimate does not jump.
+        settles to at the step :attr:`h` (:func:`steady_covariance`), so their
+        gains are soon those of a filter that has run for long; the angle
+        uncorrelated with them and :data:`CARRIED_ANGLE_PRIOR` × r uncertain,
+        since another filter's angle may lag the measurement (eq. 32's does by
+        about 10·h·its velocity error): the next sample sets the angle and
+        leaves velocity and acceleration as carried, so the estimate does not
+        jump.
         """
         if motion.n_joints != self._pending.size:
             raise ValueError(f'a motion of {motion.n_joints} joint(s) does not fit '
@@ -198,7 +198,7 @@ class KalmanFilter:
         self._state[known, 1] = motion.velocity[known]
         self._state[known, 2] = motion.acceleration[known]
         if known.any():
-            prior = steady_covariance(self.params, self.h if step is None else step)
+            prior = steady_covariance(self.params, self.h)
             prior[:3] = CARRIED_ANGLE_PRIOR * self.params.angle_variance, 0.0, 0.0
             self._state[known, 3:] = prior
         self._pending[:] = ~known
@@ -243,10 +243,10 @@ def steady_covariance(params: KalmanParams, step: float) -> FloatArray:
     steps = np.full((STEADY_BLOCK, 1), float(step))
     no_reset = np.zeros((STEADY_BLOCK, 1), dtype=bool)
     out = np.empty((3, STEADY_BLOCK, 1))
-    before = probe._state[0, 3:].copy()
+    before = probe.state[0, 3:]
     for _ in range(STEADY_BLOCKS):
         run_kalman(zeros, steps, no_reset, probe.kernel_state, out[0], out[1], out[2])
-        after = probe._state[0, 3:].copy()
+        after = probe.state[0, 3:]
         settled = np.all(np.abs(after - before) <= STEADY_TOLERANCE * np.abs(after))
         before = after
         if settled:
