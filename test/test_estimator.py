@@ -5,10 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sihd_ros.estimation import Cascade, timing
+from scipy.linalg import solve_discrete_are
+from sihd_ros.estimation import Cascade, CascadeParams, timing
 from sihd_ros.estimation.kalman import batch_kalman, KalmanFilter, KalmanParams
-from sihd_ros.estimator import Restart, WinchEstimator
+from sihd_ros.estimation.motion import JointMotion
+from sihd_ros.estimator import Restart, Result, WinchEstimator
 from sihd_ros.settings import EstimatorConfig, ESTIMATORS
+from sihd_ros.sim.measurement import Measurement
+from sihd_ros.sim.recording import Recording, simulate
+from sihd_ros.sim.scenarios import HOME
+from sihd_ros.sim.trajectory import moves
 
 
 @pytest.mark.parametrize('estimator', ESTIMATORS)
@@ -41,11 +47,11 @@ def test_reconfigure_keeps_state_for_gains_and_restarts_for_joints() -> None:
     estimator.process(np.array([1, 2]) * 10 ** 6, np.ones((2, 2)))
     assert estimator.reconfigure(EstimatorConfig.from_values(
         {'joint_names': ['a', 'b'], 'theta_1': 0.5})) == Restart.NONE
-    assert estimator.cascade.initialised.all()
-    assert estimator.cascade.params.velocity.theta_a == 0.5
+    assert isinstance(estimator.filter, Cascade) and estimator.filter.initialised.all()
+    assert estimator.filter.params.velocity.theta_a == 0.5
     assert estimator.reconfigure(EstimatorConfig.from_values(
         {'joint_names': ['a', 'b'], 'gear_ratio': 2.0})) == Restart.ALL
-    assert not estimator.cascade.initialised.any()
+    assert not estimator.filter.initialised.any()
 
 
 def test_stale_samples_are_counted_and_skipped_over_their_real_interval() -> None:
@@ -141,7 +147,7 @@ def test_kalman_estimator_is_the_batch_filter_over_the_node_samples() -> None:
     node = WinchEstimator(EstimatorConfig.from_values({
         'joint_names': ['a', 'b'], 'estimator': 'kalman', 'kalman.jerk_density': 40.0,
         'kalman.angle_variance': 3e-8}))
-    assert isinstance(node.filter, KalmanFilter) and node.cascade is None
+    assert isinstance(node.filter, KalmanFilter) and node.inside_count is None
     got = node.process(stamps[:333], angles[:333]).estimate
     rest = node.process(stamps[333:], angles[333:]).estimate
     # The samples, steps and resets as the SIHD-2 estimator classifies them.
@@ -157,30 +163,164 @@ def test_kalman_estimator_is_the_batch_filter_over_the_node_samples() -> None:
     assert node.rejected == sihd2.rejected
 
 
-def test_switching_estimator_re_initialises_every_joint_and_keeps_the_counters() -> None:
+def test_a_switch_carries_every_joint_and_keeps_the_counters() -> None:
     stamps, angles = restless()
     config = EstimatorConfig.from_values({'joint_names': ['a', 'b']})
     node = WinchEstimator(config)
     node.process(stamps[:200], angles[:200])
     counts, stale = node.status_count.copy(), node.stale_count.copy()
+    carried = node.filter.motion()
     kalman_config = EstimatorConfig.from_values({'joint_names': ['a', 'b'],
                                                  'estimator': 'kalman'})
-    assert node.reconfigure(kalman_config) == Restart.FILTER
-    assert isinstance(node.filter, KalmanFilter) and not node.filter.initialised.any()
+    assert node.reconfigure(kalman_config) == Restart.SWITCH
+    assert isinstance(node.filter, KalmanFilter) and node.filter.initialised.all()
     np.testing.assert_array_equal(node.status_count, counts)  # counters kept
     np.testing.assert_array_equal(node.stale_count, stale)
+    taken = node.filter.motion()
+    for name in ('angle', 'velocity', 'acceleration', 'known'):
+        np.testing.assert_array_equal(getattr(taken, name), getattr(carried, name))
     after = node.process(stamps[200:], angles[200:])
-    # Each joint starts from its next sample, as from a first one: a fresh estimator's output.
-    fresh = WinchEstimator(kalman_config).process(stamps[200:], angles[200:])
-    np.testing.assert_array_equal(after.estimate.velocity, fresh.estimate.velocity)
+    # No joint starts again: their next samples are accepted steps, not first ones.
     first = [int(np.flatnonzero(np.isfinite(angles[200:, j]))[0]) for j in range(2)]
-    assert [after.status[k, j] for j, k in enumerate(first)] == [timing.FIRST] * 2
+    assert [after.status[k, j] for j, k in enumerate(first)] == [timing.ACCEPTED] * 2
     assert node.reconfigure(kalman_config) == Restart.NONE  # the same: nothing to do
-    assert node.filter.initialised.all()
     noisier = EstimatorConfig.from_values({'joint_names': ['a', 'b'], 'estimator': 'kalman',
                                            'kalman.angle_variance': 1e-6})
-    assert node.reconfigure(noisier) == Restart.FILTER
-    assert not node.filter.initialised.any() and node.filter.params.angle_variance == 1e-6
-    assert node.reconfigure(config) == Restart.FILTER
-    assert isinstance(node.filter, Cascade) and node.cascade is node.filter
-    assert not node.cascade.initialised.any()
+    assert node.reconfigure(noisier) == Restart.SWITCH
+    assert node.filter.initialised.all() and node.filter.params.angle_variance == 1e-6
+    assert node.reconfigure(config) == Restart.SWITCH
+    assert isinstance(node.filter, Cascade) and node.filter.initialised.all()
+    assert node.inside_count is not None and not node.inside_count.any()
+
+
+def test_a_joint_without_a_state_still_waits_for_its_first_sample_after_a_switch() -> None:
+    config = EstimatorConfig.from_values({'joint_names': ['a', 'b']})
+    node = WinchEstimator(config)
+    node.process(np.array([1, 2]) * 10 ** 6, np.array([[1.0, np.nan], [1.1, np.nan]]))
+    node.reconfigure(EstimatorConfig.from_values({'joint_names': ['a', 'b'],
+                                                  'estimator': 'kalman'}))
+    assert node.filter.initialised.tolist() == [True, False]
+    result = node.process(np.array([3]) * 10 ** 6, np.array([[1.2, 5.0]]))
+    assert result.status[0].tolist() == [timing.ACCEPTED, timing.FIRST]
+    assert result.estimate.position[0, 1] == 5.0 / config.gear_ratio
+
+
+#: Switch instants (s) of the moving recording, each while every joint moves.
+SWITCH_TIMES = (0.8, 2.0, 3.2)
+
+
+@pytest.fixture(scope='module')
+def moving() -> Recording:
+    """4 s of CRAFT at 1 kHz: three 1.2 s moves, the switches in their middles."""
+    plan = [('hold', 0.2), ('move', 1.2, (0.5, 0.3, 1.5, 0.0, 0.0, 0.1)),
+            ('move', 1.2, (-0.4, 0.5, 1.3, 0.05, 0.0, -0.1)), ('move', 1.2, HOME),
+            ('hold', 0.4)]
+    return simulate(moves(plan, HOME), Measurement(), seed=11)
+
+
+def switch_configs() -> list[EstimatorConfig]:
+    """SIHD-2 eq. 32 -> Kalman -> Kalman of another noise model -> SIHD-2."""
+    r = (Measurement().noise_std / 8) ** 2
+    kalman = {'estimator': 'kalman', 'kalman.angle_variance': r}
+    return [EstimatorConfig.from_values(values) for values in (
+        {}, {**kalman, 'kalman.jerk_density': 30.0 ** 6 * r * 1e-3},
+        {**kalman, 'kalman.jerk_density': 60.0 ** 6 * r * 1e-3}, {})]
+
+
+def run_switching(recording: Recording, configs: list[EstimatorConfig], cold: bool = False
+                  ) -> tuple[list[Result], list[int]]:
+    """Run the configurations in turn, switching at :data:`SWITCH_TIMES` (or restarting cold)."""
+    seconds = (recording.stamps_ns - recording.stamps_ns[0]) * 1e-9
+    rows = [int(np.searchsorted(seconds, t)) for t in SWITCH_TIMES]
+    estimator = WinchEstimator(configs[0])
+    results = []
+    for i, (start, stop) in enumerate(zip([0, *rows], [*rows, seconds.size])):
+        if i and cold:
+            estimator = WinchEstimator(configs[i])
+        elif i:
+            assert estimator.reconfigure(configs[i]) == Restart.SWITCH
+        results.append(estimator.process(recording.stamps_ns[start:stop],
+                                         recording.encoder[start:stop]))
+    return results, rows
+
+
+def test_each_switch_equals_the_target_filter_run_from_the_carried_state(moving) -> None:
+    """The node's switches against the core filters, each started from its predecessor's state."""
+    configs = switch_configs()
+    results, rows = run_switching(moving, configs)
+    assert all(np.abs(moving.velocity[row]).min() > 1.0 for row in rows)  # every joint moves
+    previous = None
+    for config, result in zip(configs, results):
+        if config.estimator == 'kalman':
+            target = KalmanFilter(config.kalman, 8, config.sample_period)
+        else:
+            target = Cascade(config.params, 8, config.sample_period)
+        if previous is not None:
+            carried = previous.motion()
+            assert carried.known.all()
+            target.start_from(carried)
+            assert target.initialised.all()
+        want = target.run(result.angles, result.steps, result.reset)  # the samples it took
+        for name in ('position', 'velocity', 'acceleration'):
+            np.testing.assert_array_equal(getattr(result.estimate, name), getattr(want, name))
+        # After a switch no joint starts again: every sample is a step from the carried state.
+        assert previous is None or (result.status == timing.ACCEPTED).all()
+        previous = target
+
+
+def test_start_from_sets_the_state_each_filter_documents() -> None:
+    motion = JointMotion(np.array([1.0, 2.0, 3.0]), np.array([0.5, -0.5, 9.0]),
+                         np.array([4.0, 5.0, 6.0]), np.array([True, True, False]))
+    cascade = Cascade(CascadeParams.paper(), 3)
+    cascade.start_from(motion)
+    # Stage 1 (z1, z2) = (angle, velocity), stage 2 (z1, z2) = (velocity, acceleration).
+    np.testing.assert_array_equal(cascade.state[:2], [[1.0, 0.5, 0.5, 4.0],
+                                                      [2.0, -0.5, -0.5, 5.0]])
+    assert cascade.initialised.tolist() == [True, True, False]
+    params = KalmanParams(jerk_density=50.0, angle_variance=4e-8)
+    kalman = KalmanFilter(params, 3, 1e-3)
+    kalman.start_from(motion)
+    assert kalman.initialised.tolist() == [True, True, False]
+    np.testing.assert_array_equal(kalman.state[:2, :3], [[1.0, 0.5, 4.0], [2.0, -0.5, 5.0]])
+    # The velocity and acceleration block: the posterior of the steady Riccati solution
+    # (scipy's, not the kernel's), the angle uncorrelated and much less certain than r.
+    h, q, r = 1e-3, params.jerk_density, params.angle_variance
+    transition = np.array([[1, h, h * h / 2], [0, 1, h], [0, 0, 1]])
+    noise = q * np.array([[h ** 5 / 20, h ** 4 / 8, h ** 3 / 6],
+                          [h ** 4 / 8, h ** 3 / 3, h * h / 2], [h ** 3 / 6, h * h / 2, h]])
+    observe = np.array([[1.0, 0.0, 0.0]])
+    predicted = solve_discrete_are(transition.T, observe.T, noise, np.array([[r]]))
+    gain = predicted @ observe.T / (predicted[0, 0] + r)
+    posterior = (np.eye(3) - gain @ observe) @ predicted
+    p = kalman.state[0, 3:]
+    np.testing.assert_allclose(p[3:], posterior[[1, 1, 2], [1, 2, 2]], rtol=1e-6)
+    assert p[1] == p[2] == 0.0 and p[0] > 1e5 * r
+
+
+def test_no_jump_at_a_switch_unlike_a_cold_restart(moving) -> None:
+    """Per joint, over 50 ms either side of each switch.
+
+    The estimate steps at the switch no more than either filter does from one
+    sample to the next, and its error against the truth is at most twice the
+    larger of the error just before and the target filter's own there (run
+    from the start); a cold restart fails both.
+    """
+    configs = switch_configs()
+    results, rows = run_switching(moving, configs)
+    cold, _ = run_switching(moving, configs, cold=True)
+    velocity = np.concatenate([r.estimate.velocity for r in results])
+    restarted = np.concatenate([r.estimate.velocity for r in cold])
+    truth = moving.velocity
+    for i, row in enumerate(rows):
+        before, after = slice(row - 50, row), slice(row, row + 50)
+        settled = WinchEstimator(configs[i + 1]).process(moving.stamps_ns, moving.encoder)
+        bound = 2 * np.maximum(np.abs(velocity[before] - truth[before]).max(axis=0),
+                               np.abs(settled.estimate.velocity[after] - truth[after]).max(axis=0))
+        steps = np.abs(np.diff(velocity, axis=0))
+        usual = np.maximum(steps[row - 51:row - 1].max(axis=0), steps[row:row + 50].max(axis=0))
+        assert (steps[row - 1] <= 1.5 * usual).all(), (row, steps[row - 1], usual)
+        assert (np.abs(velocity[after] - truth[after]).max(axis=0) <= bound).all(), row
+        # The cold restart starts again from rest (velocity 0): a jump at every joint.
+        assert (restarted[row] == 0.0).all()
+        assert (np.abs(restarted[row] - velocity[row - 1]) > 1.5 * usual).all()
+        assert (np.abs(restarted[after] - truth[after]).max(axis=0) > bound).any(), row

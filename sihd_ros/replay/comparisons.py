@@ -16,7 +16,8 @@ import numpy as np
 from sihd_ros.analysis.lag import estimate_lag, lag_caveat
 from sihd_ros.analysis.quantities import cell, json_number, QUANTITIES, UNITS
 from sihd_ros.analysis.rest import at_rest
-from sihd_ros.replay.methods import LABELS
+from sihd_ros.registry import SIHD2
+from sihd_ros.replay.methods import DIOP, LABELS
 from sihd_ros.replay.pipeline import Replayed
 
 __all__ = ['Agreement', 'comparison_lines', 'DRIVE_VELOCITY', 'DriveAgreement',
@@ -74,7 +75,7 @@ def _lags(pairs: Sequence[tuple[np.ndarray, np.ndarray]], step: float) -> list[O
 def sihd2_vs_diop(data: Replayed, step: float
                   ) -> tuple[list[dict[str, Agreement]], list[tuple[str, str]]]:
     """SIHD-2 vs Diop per joint and quantity, and the lags that mean nothing: (what, why)."""
-    sihd2, diop = data.trace.methods['sihd2'], data.trace.methods['diop']
+    sihd2, diop = data.trace.methods[SIHD2.name], data.trace.methods[DIOP]
     names = data.plan.joint_names
     pairs = [(key, j) for j in range(len(names)) for key in QUANTITIES]
     lags = dict(zip(pairs, _lags([(sihd2.of(key)[:, j], diop.of(key)[:, j])
@@ -117,12 +118,12 @@ def drive_agreements(data: Replayed, step: float
     out: list[DriveAgreement] = []
     undefined: list[tuple[str, str]] = []
     for j, name in enumerate(plan.joint_names):
-        resting = at_rest(trace.methods['diop'].velocity[:, j])
+        resting = at_rest(trace.methods[DIOP].velocity[:, j])
         methods = {}
         for m in plan.methods:
             sums = drive.sums[m]
             caveat = lag_caveat(masked[(m, j)], reference[:, j], lags[(m, j)], step, resting,
-                                causal=m != 'diop')
+                                causal=m != DIOP)
             if caveat is not None:
                 undefined.append((f'{name} velocity, {LABELS[m]} vs the {DRIVE_VELOCITY}',
                                   caveat))

@@ -20,6 +20,8 @@ from sihd_ros.analysis.windows import window_motion
 from sihd_ros.bags.reader import GroundTruth
 from sihd_ros.estimation.inputs import Estimate
 from sihd_ros.report_warnings import ReportWarning
+from sihd_ros.registry import SIHD2
+from sihd_ros.replay.methods import DIOP
 
 __all__ = ['AgreementSums', 'Block', 'DriveComparison', 'Plan', 'Series', 'SigmaSamples',
            'Timeline', 'Trace', 'TraceBuilder', 'TruthComparison', 'WindowSamples']
@@ -63,7 +65,7 @@ class Plan:
         Every method, but Diop when the recording is shorter than its window
         (no Diop estimate at all: ``diop_not_covered``).
         """
-        return tuple(m for m in self.methods if m != 'diop' or self.rows > self.diop_window)
+        return tuple(m for m in self.methods if m != DIOP or self.rows > self.diop_window)
 
 
 @dataclass(frozen=True)
@@ -204,7 +206,7 @@ class TraceBuilder:
         self._drive = _Chunks(joints)
         self._seconds = _Chunks(0)
         self._angle = _Chunks(joints)
-        shown = dict.fromkeys((plan.node_method, 'sihd2'))  # the others' angles: not shown
+        shown = dict.fromkeys((plan.node_method, SIHD2.name))  # the others' angles: not shown
         self._methods = {m: _MethodChunks(joints, m in shown) for m in plan.methods}
         self.truth_seconds = _Chunks(0)
         self.truth_errors = {m: _MethodChunks(joints, False) for m in plan.methods}
@@ -267,8 +269,8 @@ class WindowSamples:
                 values = np.concatenate(self.values[(key, method)])
                 sigma[key][method] = [finite_std(values[:, j])
                                       for j in range(values.shape[1])]
-        samples = int(np.concatenate(self.values[('velocity', 'sihd2')]).shape[0])
-        reference = np.concatenate(self.values[('velocity', 'diop')])
+        samples = int(np.concatenate(self.values[('velocity', SIHD2.name)]).shape[0])
+        reference = np.concatenate(self.values[('velocity', DIOP)])
         plan = self.plan
         return SigmaSamples(sigma, samples,
                             window_motion(plan.sigma_window, plan.joint_names, reference))
@@ -288,8 +290,8 @@ class AgreementSums:
     def add(self, block: Block) -> None:
         """Add the block's differences."""
         for key in QUANTITIES:
-            self.sums[key].add(getattr(block.estimates['sihd2'], key)
-                               - getattr(block.estimates['diop'], key))
+            self.sums[key].add(getattr(block.estimates[SIHD2.name], key)
+                               - getattr(block.estimates[DIOP], key))
 
 
 class TruthComparison:

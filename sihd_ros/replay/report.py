@@ -21,6 +21,7 @@ from sihd_ros.bags.reader import JointStates
 from sihd_ros.estimation import timing
 from sihd_ros.estimation.domains import inside_shares, MIN_INSIDE_SHARE
 from sihd_ros.messages.names import JOINT_STATES, NODE_ESTIMATES, NODE_STATES
+from sihd_ros.registry import KALMAN
 from sihd_ros.replay.comparisons import (Agreement, comparison_lines, drive_agreements,
                                          DriveAgreement, lag_step, sihd2_vs_diop)
 from sihd_ros.replay.guidance import kalman_source, KalmanSource, next_step, NextStep
@@ -327,7 +328,7 @@ def markdown(report: Report) -> str:
               '', 'or, installed with pip:', '', '    ' + step.pip, '']
     lines += ['## Table 1', '']
     lines += table_1(report)
-    if 'kalman' in report.methods:
+    if KALMAN.name in report.methods:
         lines += ['', f'Kalman column: {report.kalman_parameters.note}.']
     joints = report.joints
     lines += comparison_lines({n: e.sihd2_vs_diop for n, e in joints.items()},
