@@ -32,3 +32,16 @@
     qos_depth: 1000                # 1 s at 1 kHz: rides out a stall without loss
     diagnostics_period: 1.0
     stall_timeout: 0.1
+    # Auto-tune (off by default): tune on the latest input beside the live path, keep the
+    # tuned set only if it beats the running one on held-out data (README, Auto-tune).
+    auto_tune:
+      mode: "off"          # off | suggest (write tuned.yaml) | apply (write and switch)
+      seconds: 60.0        # latest input one tuning uses
+      max_rate: 2000.0     # Hz the in-memory window is sized for
+      estimator: sihd2     # sihd2 | best (the Kalman filter where it scores better)
+      trials: 200
+      output: ""           # "": ~/.ros/sihd_tune/<node name>
+      retune_period: 0.0   # s between tunings; 0: once
+      timeout: 1800.0      # s; a longer tuning is stopped, the running set kept
+      niceness: 19
+      memory_mb: 0         # address-space limit of the tuning process; 0: none

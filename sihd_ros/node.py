@@ -34,12 +34,14 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import JointState
+from sihd_ros.autotune.machine import AutoTuner, AutoTuneSettings
 from sihd_ros.estimation import Estimate, timing
 from sihd_ros.estimator import Restart, WinchEstimator
 from sihd_ros.messages import names
 from sihd_ros.messages.cdr import estimate_layouts, Layout
 from sihd_ros.messages.joint_states import JointStateDecoder
 from sihd_ros.settings import BY_NAME, EstimatorConfig, Setting, SETTINGS
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 #: Callback times kept for the diagnostics percentiles.
@@ -53,6 +55,8 @@ OUTPUT_DEPTH = 1000
 START_UP_ONLY = ('qos_reliability', 'qos_depth')
 #: Seconds between two log lines about the same kind of bad input.
 LOG_THROTTLE = 5.0
+#: Period (s) of the auto-tuner's timer (it polls the tuning process, never waits on it).
+AUTO_TUNE_PERIOD = 0.5
 
 
 def descriptor(setting: Setting) -> ParameterDescriptor:
@@ -121,6 +125,10 @@ class SihdNode(Node):
         self.diagnostics_timer = self.create_timer(
             self.values['diagnostics_period'], self._publish_diagnostics,
             clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.auto_tuner = AutoTuner(self._auto_tune_settings(), self._tuned_joints())
+        self.auto_tune_timer = self.create_timer(
+            AUTO_TUNE_PERIOD, self._step_auto_tune, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.tune_service = self.create_service(Trigger, '~/tune', self._on_tune)
         self.callback_times = np.zeros(TIMING_WINDOW)
         self.callbacks = 0
         self.received = 0
@@ -179,6 +187,7 @@ class SihdNode(Node):
             # callback; samples arriving meanwhile wait in the input queue.
             WinchEstimator.warm_up(self.values['estimator'])
         restart = self.estimator.reconfigure(EstimatorConfig.from_values(self.values))
+        self.auto_tuner.configure(self._auto_tune_settings(), self._tuned_joints())
         if not restart:
             return
         if restart == Restart.ALL:
@@ -221,6 +230,7 @@ class SihdNode(Node):
         if decoded is not None:
             stamp, angles, frame_id = decoded
             result = self.estimator.process_one(stamp, angles)
+            self.auto_tuner.add(stamp, angles)
             self._report_timing(result.status[0])
             used = np.flatnonzero(result.accepted[0])
             if used.size:
@@ -278,6 +288,40 @@ class SihdNode(Node):
         self.states_publisher.publish(states.encode_one(stamp, position, velocity))
         self.estimates_publisher.publish(estimates.encode_one(stamp, position, velocity,
                                                               acceleration))
+
+    # Auto-tune --------------------------------------------------------------
+
+    def _auto_tune_settings(self) -> AutoTuneSettings:
+        return AutoTuneSettings.from_values(self.values, self.get_name())
+
+    def _tuned_joints(self) -> tuple[tuple[str, ...], float]:
+        return self.estimator.joint_names, self.estimator.config.gear_ratio
+
+    def _step_auto_tune(self) -> None:
+        """Advance the auto-tuner; set a tuned set it hands over through the parameters."""
+        before = self.auto_tuner.status.phase
+        proposal = self.auto_tuner.step(self.values)
+        if proposal is not None:
+            # One change (the estimator reconfigures once), seen by ros2 param get and
+            # /parameter_events; from the next sample on.
+            result = self.set_parameters_atomically(
+                [Parameter(name, value=value) for name, value in proposal.values.items()])
+            self.auto_tuner.applied(proposal, '' if result.successful else result.reason)
+        status = self.auto_tuner.status
+        if status.phase != before:
+            log = self.get_logger().warn if status.level else self.get_logger().info
+            log(f'auto-tune {status.message}')
+
+    def _on_tune(self, request: Trigger.Request, response: Trigger.Response
+                 ) -> Trigger.Response:
+        """``~/tune``: tune now on the current window."""
+        response.success, response.message = self.auto_tuner.request(self.values)
+        return response
+
+    def destroy_node(self) -> None:
+        """Stop a tuning under way (and reap its process) before the node goes."""
+        self.auto_tuner.close()
+        super().destroy_node()
 
     # Diagnostics ------------------------------------------------------------
 
@@ -345,9 +389,18 @@ class SihdNode(Node):
             hardware_id='craft_winches', message=text,
             values=[KeyValue(key=k, value=f'{v:.6g}' if isinstance(v, float) else str(v))
                     for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
+        array = DiagnosticArray(status=[status, self._auto_tune_status()])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_publisher.publish(array)
+
+
+    def _auto_tune_status(self) -> DiagnosticStatus:
+        status = self.auto_tuner.status
+        return DiagnosticStatus(
+            level=bytes([status.level]), name=f'{self.get_name()}: auto-tune',
+            hardware_id='craft_winches', message=status.message,
+            values=[KeyValue(key=k, value=f'{v:.6g}' if isinstance(v, float) else str(v))
+                    for k, v in status.values.items()])
 
 
 def spin(node: Node) -> None:

@@ -26,6 +26,10 @@ ESTIMATORS = ('sihd2', 'kalman')
 #: The Kalman filter's settings, named after its :class:`KalmanParams` fields.
 KALMAN_NAMES = {'kalman.jerk_density': 'jerk_density',
                 'kalman.angle_variance': 'angle_variance'}
+#: Values of ``auto_tune.mode``: no tuning, tune and write, tune, write and apply.
+AUTO_TUNE_MODES = ('off', 'suggest', 'apply')
+#: Values of ``auto_tune.estimator`` (``sihd_tune --estimator``).
+AUTO_TUNE_ESTIMATORS = ('sihd2', 'best')
 #: Section in which sihd_tune wrote the Kalman filter before the node ran it.
 LEGACY_KALMAN_SECTION = 'kalman_baseline'
 
@@ -149,6 +153,30 @@ SETTINGS: tuple[Setting, ...] = (
             0.01, 3600.0, estimator=False),
     Setting('stall_timeout', 0.1, 'Input silent for longer (s) makes diagnostics WARN',
             0.0, 3600.0, low_open=True, estimator=False),
+    Setting('auto_tune.mode', AUTO_TUNE_MODES[0], 'Auto-tune on the input: off; suggest '
+            '(tune, write tuned.yaml and the reports to auto_tune.output); apply (also set '
+            'the tuned parameters when they beat the running ones on held-out data)',
+            choices=AUTO_TUNE_MODES, estimator=False),
+    Setting('auto_tune.seconds', 60.0, 'Auto-tune: seconds of the latest input one tuning '
+            'uses (kept in memory, at most auto_tune.max_rate samples per second)',
+            0.0, 3600.0, low_open=True, estimator=False),
+    Setting('auto_tune.max_rate', 2000.0, 'Auto-tune: input rate (Hz) the window is sized '
+            'for; faster input keeps fewer seconds', 1.0, 100000.0, estimator=False),
+    Setting('auto_tune.estimator', AUTO_TUNE_ESTIMATORS[0], 'Auto-tune: what tuned.yaml runs: '
+            'sihd2, or best (the Kalman filter where it scores better)',
+            choices=AUTO_TUNE_ESTIMATORS, estimator=False),
+    Setting('auto_tune.trials', 200, 'Auto-tune: SIHD-2 trials of one tuning (sihd_tune '
+            '--trials)', 1, 100000, estimator=False),
+    Setting('auto_tune.output', '', 'Auto-tune: directory of tuned.yaml, report.md, '
+            'report.json and tune.log (empty: ~/.ros/sihd_tune/<node name>)', estimator=False),
+    Setting('auto_tune.retune_period', 0.0, 'Auto-tune: seconds after a tuning before the '
+            'next one (on new input); 0: tune once', 0.0, 1e9, estimator=False),
+    Setting('auto_tune.timeout', 1800.0, 'Auto-tune: a tuning running longer (s) is stopped '
+            'and the running parameters kept', 0.0, 1e9, low_open=True, estimator=False),
+    Setting('auto_tune.niceness', 19, 'Auto-tune: niceness added to the tuning process '
+            '(19: lowest priority)', 0, 19, estimator=False),
+    Setting('auto_tune.memory_mb', 0, 'Auto-tune: address-space limit (MiB) of the tuning '
+            'process; 0: none', 0, 10**7, estimator=False),
 )
 BY_NAME = {s.name: s for s in SETTINGS}
 

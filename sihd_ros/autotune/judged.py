@@ -1,0 +1,30 @@
+"""Which quantities a parameter change touches: a set is applied only where it was judged.
+
+A tuning judges some quantities on held-out data (velocity, and acceleration
+when the reference has it). A change of a parameter that also moves another
+quantity would go live unjudged there: the auto-tuner refuses it. In the
+cascade, stage 2 takes stage 1's velocity (see the design notes): stage 1's
+gains and the shared α, μ move both quantities, stage 2's only the
+acceleration; the Kalman filter and the timing settings move both.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable, Sequence
+
+__all__ = ['QUANTITIES_OF', 'touched', 'unjudged']
+
+BOTH = ('velocity', 'acceleration')
+#: Per estimator setting, the quantities its change moves (absent: both).
+QUANTITIES_OF = {name: ('acceleration',)
+                 for name in ('lambda_3', 'lambda_4', 'theta_2', 'theta_2b')}
+
+
+def touched(name: str) -> tuple[str, ...]:
+    """The quantities a change of setting ``name`` moves."""
+    return QUANTITIES_OF.get(name, BOTH)
+
+
+def unjudged(changed: Iterable[str], judged: Sequence[str]) -> list[str]:
+    """The changed settings that move a quantity outside ``judged``, sorted."""
+    return sorted(name for name in changed if set(touched(name)) - set(judged))
