@@ -208,6 +208,11 @@ class TuningProcess:
         child.close()
 
     @property
+    def pid(self) -> Optional[int]:
+        """Its process id."""
+        return self._process.pid
+
+    @property
     def elapsed(self) -> float:
         """Seconds since it started."""
         return time.monotonic() - self.started
