@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import importlib
 
-SUITES = ('core', 'node', 'replay', 'robots', 'tune', 'rates', 'storage', 'startup', 'soak')
+SUITES = ('core', 'node', 'autotune', 'replay', 'robots', 'tune', 'rates', 'storage', 'startup',
+          'soak')
 
 
 def main() -> None:

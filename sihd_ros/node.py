@@ -386,21 +386,23 @@ class SihdNode(Node):
                         share[j, stage])
         status = DiagnosticStatus(
             level=level, name=f'{self.get_name()}: estimator',
-            hardware_id='craft_winches', message=text,
-            values=[KeyValue(key=k, value=f'{v:.6g}' if isinstance(v, float) else str(v))
-                    for k, v in values.items()])
+            hardware_id='craft_winches', message=text, values=key_values(values))
         array = DiagnosticArray(status=[status, self._auto_tune_status()])
         array.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_publisher.publish(array)
-
 
     def _auto_tune_status(self) -> DiagnosticStatus:
         status = self.auto_tuner.status
         return DiagnosticStatus(
             level=bytes([status.level]), name=f'{self.get_name()}: auto-tune',
             hardware_id='craft_winches', message=status.message,
-            values=[KeyValue(key=k, value=f'{v:.6g}' if isinstance(v, float) else str(v))
-                    for k, v in status.values.items()])
+            values=key_values(status.values))
+
+
+def key_values(values: dict[str, Any]) -> list[KeyValue]:
+    """Diagnostic key/values, floats with six significant digits."""
+    return [KeyValue(key=k, value=f'{v:.6g}' if isinstance(v, float) else str(v))
+            for k, v in values.items()]
 
 
 def spin(node: Node) -> None:
