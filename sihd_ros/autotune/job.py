@@ -167,7 +167,7 @@ def _detach(job: TuningJob) -> None:
 
 
 def run(job: TuningJob, connection: Connection) -> None:
-    """The tuning process: tune, send a :class:`TuningResult` back, exit."""
+    """Run the tuning process: tune, send a :class:`TuningResult` back, exit."""
     _detach(job)
     job.output.mkdir(parents=True, exist_ok=True)
     with (job.output / LOG_NAME).open('w') as log:

@@ -21,10 +21,10 @@ QUANTITIES_OF = {name: ('acceleration',)
 
 
 def touched(name: str) -> tuple[str, ...]:
-    """The quantities a change of setting ``name`` moves."""
+    """Return the quantities a change of setting ``name`` moves."""
     return QUANTITIES_OF.get(name, BOTH)
 
 
 def unjudged(changed: Iterable[str], judged: Sequence[str]) -> list[str]:
-    """The changed settings that move a quantity outside ``judged``, sorted."""
+    """Return the changed settings that move a quantity outside ``judged``, sorted."""
     return sorted(name for name in changed if set(touched(name)) - set(judged))

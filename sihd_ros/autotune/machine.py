@@ -110,7 +110,7 @@ class Tuning(Protocol):
 
 
 def estimator_values(values: Mapping[str, Any]) -> dict[str, Any]:
-    """The estimator settings among ``values`` (those a tuned set may change)."""
+    """Return the estimator settings among ``values`` (those a tuned set may change)."""
     return {name: value for name, value in values.items()
             if name in BY_NAME and BY_NAME[name].estimator}
 
@@ -172,7 +172,7 @@ class AutoTuner:
 
     def configure(self, settings: AutoTuneSettings,
                   joints: tuple[tuple[str, ...], float]) -> None:
-        """New settings or joints: the window starts again where its shape changed."""
+        """Take new settings or joints; the window starts again where its shape changed."""
         old, self.settings = self.settings, settings
         reshaped = (joints != self._joints or settings.seconds != old.seconds
                     or settings.max_rate != old.max_rate)
@@ -328,7 +328,7 @@ class AutoTuner:
         return None
 
     def applied(self, proposal: Proposal, refusal: str = '') -> None:
-        """The node set ``proposal`` (``refusal``: why it could not); the status says so."""
+        """Record that the node set ``proposal`` (``refusal``: why it could not)."""
         if refusal:
             self._say(Phase.FAILED, f'the node refused {proposal.source}: {refusal}', WARN)
             return

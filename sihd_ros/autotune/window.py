@@ -35,7 +35,7 @@ class InputWindow:
 
     @property
     def joints(self) -> int:
-        """Number of joints (columns)."""
+        """Give the number of columns, one per joint."""
         return int(self._angles.shape[1])
 
     def add(self, stamp_ns: int, motor_angles: np.ndarray) -> None:
@@ -65,7 +65,7 @@ class InputWindow:
         return min(self.seconds, max(0.0, (int(last) - int(first)) * 1e-9))
 
     def latest(self) -> tuple[np.ndarray, np.ndarray]:
-        """Copies of the samples of the last ``seconds`` s, oldest first: stamps, angles.
+        """Return copies of the samples of the last ``seconds`` s, oldest first: stamps, angles.
 
         Rows older than ``seconds`` before the newest stamp are left out (a
         buffer sized for a faster rate holds more); a stamp going backwards

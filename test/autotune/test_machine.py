@@ -54,7 +54,7 @@ class Harness:
         self.now = 0.0
         self.tunings: list[FakeTuning] = []
         self.result, self.values = result, dict(TUNED if values is None else values)
-        options = dict(mode='apply', seconds=4.0, max_rate=RATE, output=tmp_path / 'out')
+        options = {'mode': 'apply', 'seconds': 4.0, 'max_rate': RATE, 'output': tmp_path / 'out'}
         options.update(settings)
         self.tuner = AutoTuner(AutoTuneSettings(**options), (NAMES, 8.0), self.launch,
                                lambda: self.now)
