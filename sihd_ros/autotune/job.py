@@ -181,6 +181,8 @@ def run(job: TuningJob, connection: Connection) -> None:
         except Exception as error:  # noqa: B902 - every failure is reported, not raised
             traceback.print_exc()
             text = str(error) or type(error).__name__
+            if job.memory_mb:  # a library that cannot map its code says so in its own words
+                text += f' (under auto_tune.memory_mb = {job.memory_mb})'
             result = TuningResult(error=text, no_motion=NOTHING_TO_SCORE in text)
         sys.stdout.flush()
         sys.stderr.flush()

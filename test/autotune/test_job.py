@@ -47,3 +47,14 @@ def test_a_stopped_tuning_leaves_no_process(tmp_path) -> None:
     tuning.stop()
     with pytest.raises(ProcessLookupError):  # ended and reaped: no such process
         os.kill(tuning.pid, 0)
+
+
+def test_a_tuning_out_of_memory_is_reported(tmp_path) -> None:
+    from dataclasses import replace
+    tuning = TuningProcess(replace(job_at_rest(tmp_path), memory_mb=300))
+    try:
+        result = wait(tuning, 120.0)
+    finally:
+        tuning.stop()
+    assert 'auto_tune.memory_mb = 300' in result.error and not result.better, result
+    assert not (tmp_path / 'out' / 'tuned.yaml').exists()

@@ -192,3 +192,57 @@ def test_a_robot_at_rest_is_waited_for(recorder, bag_factory, tmp_path):  # noqa
     assert values['tunings'] == '0' and 'σ of its angle noise' in message
     assert {n: running[n] for n in STARTED} == STARTED
     assert not (tmp_path / 'out').exists()
+
+
+def children(pid: int) -> list[int]:
+    """Process ids whose parent is ``pid``, from /proc."""
+    found = []
+    for stat in Path('/proc').glob('[0-9]*/stat'):
+        try:
+            fields = stat.read_text().rsplit(')', 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def test_tune_service_then_sigint_mid_tuning_exits_cleanly(recorder, tmp_path):  # noqa: F811
+    from std_srvs.srv import Trigger
+    moving_recording(tmp_path / 'moving', seconds=12.0)
+    node, executor = recorder
+    watch = Watch(node)
+    command = node_command('sihd_node', 'apply', tmp_path / 'out')
+    command[command.index(f'auto_tune.seconds:={WINDOW}')] = 'auto_tune.seconds:=60.0'
+    process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
+    client = node.create_client(Trigger, '/sihd_node/tune')
+    try:
+        assert spin_until(executor, lambda: 'sihd_node' in watch.latest, 120.0)
+        play = subprocess.run([str(BIN / 'sihd_play'), str(tmp_path / 'moving'),
+                               '--wait-subscribers', '1', '--duration', '8'],
+                              capture_output=True, text=True, timeout=120)
+        assert play.returncode == 0, play.stderr
+        assert watch.state('sihd_node') == 'collecting'  # 8 of 60 s: no tuning of its own
+        assert spin_until(executor, client.service_is_ready, 30.0)
+        future = client.call_async(Trigger.Request())
+        assert spin_until(executor, future.done, 30.0)
+        assert future.result().success, future.result().message
+        again = client.call_async(Trigger.Request())
+        assert spin_until(executor, again.done, 30.0)
+        assert not again.result().success and 'under way' in again.result().message
+        assert spin_until(executor, lambda: watch.state('sihd_node') == 'tuning', 10.0)
+        tuning = children(process.pid)
+        commands = {pid: Path(f'/proc/{pid}/cmdline').read_bytes() for pid in tuning}
+        assert any(b'spawn_main' in c for c in commands.values()), commands
+    finally:
+        node.destroy_client(client)
+        code, err = stop(process, signal.SIGINT)
+    assert code == 0 and 'Traceback' not in err, err
+    # The tuning process is reaped before the node exits; multiprocessing's resource
+    # tracker (a child too) ends when the node's end closes its pipe.
+    end = time.monotonic() + 5.0
+    while any(Path(f'/proc/{pid}').exists() for pid in tuning) and time.monotonic() < end:
+        time.sleep(0.1)
+    left = {pid: commands[pid] for pid in tuning if Path(f'/proc/{pid}').exists()}
+    assert not left, f'left behind: {left}'
+    assert not (tmp_path / 'out' / 'tuned.yaml').exists()
