@@ -40,7 +40,7 @@
       max_rate: 2000.0     # Hz the in-memory window is sized for
       estimator: sihd2     # sihd2 | best (the Kalman filter where it scores better)
       trials: 200
-      output: ""           # "": ~/.ros/sihd_tune/<node name>
+      output: ""           # "": $ROS_HOME (else ~/.ros)/sihd_tune/<node name>
       retune_period: 0.0   # s between tunings; 0: once
       timeout: 1800.0      # s; a longer tuning is stopped, the running set kept
       niceness: 19

@@ -234,8 +234,10 @@ class AutoTuner:
 
     def request(self, running: Mapping[str, Any]) -> tuple[bool, str]:
         """Tune now on the current window (the ``~/tune`` service): (started, why or what)."""
-        if self.settings.mode == 'off' or self.window is None:
+        if self.settings.mode == 'off':
             return False, 'auto_tune.mode is off: set it to suggest or apply'
+        if self.window is None:
+            return False, 'no input yet'
         if self._tuning is not None:
             return False, f'a tuning is under way ({self._tuning.elapsed:.0f} s)'
         stamps, angles = self.window.latest()
