@@ -168,7 +168,8 @@ SETTINGS: tuple[Setting, ...] = (
     Setting('auto_tune.trials', 200, 'Auto-tune: SIHD-2 trials of one tuning (sihd_tune '
             '--trials)', 1, 100000, estimator=False),
     Setting('auto_tune.output', '', 'Auto-tune: directory of tuned.yaml, report.md, '
-            'report.json and tune.log (empty: $ROS_HOME or ~/.ros, then sihd_tune/<node name>)', estimator=False),
+            'report.json and tune.log (empty: $ROS_HOME or ~/.ros, then sihd_tune/<node '
+            'name>)', estimator=False),
     Setting('auto_tune.retune_period', 0.0, 'Auto-tune: seconds after a tuning before the '
             'next one (on new input); 0: tune once', 0.0, 1e9, estimator=False),
     Setting('auto_tune.timeout', 1800.0, 'Auto-tune: a tuning running longer (s) is stopped '
