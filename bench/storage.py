@@ -1,7 +1,7 @@
 """Distributed tuning: SIHD-2 trials per second on each study storage, 1 and 2 workers.
 
 On the bundled bag, one study of :data:`TRIALS` trials (the three starting points
-included) run by ``search.run_workers``, what ``sihd_tune --jobs N [--storage URL]`` runs:
+included) run by ``run_workers``, what ``sihd_tune --jobs N [--storage URL]`` runs:
 in memory (one worker, no storage: the reference), the local journal file (``--jobs``
 without ``--storage``), SQLite and PostgreSQL (a throwaway server on loopback,
 ``tools/postgres_server.py``; left out, saying why, where there is none). A figure is the
@@ -19,7 +19,9 @@ import time
 
 from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.settings import load_config
-from sihd_ros.tune import data, search
+from sihd_ros.tune import recording as data
+from sihd_ros.tune import storage, trial
+from sihd_ros.tune.workers import run_workers
 from sihd_ros.tune.choices import ALL
 from sihd_ros.tune.objectives import angle_variance, evaluate
 
@@ -37,21 +39,21 @@ def postgres_server():
     return module
 
 
-def bundled_task() -> search.Task:
+def bundled_task() -> trial.Task:
     """Build the SIHD-2 task of ``sihd_tune bags/craft_sim`` with its defaults."""
     config, _ = load_config(None)
     recordings = (data.prepare(ROOT / 'bags' / 'craft_sim', '/joint_states', config, 'truth'),)
     paper = evaluate(recordings, config.params)
-    return search.Task(recordings, 'sihd2', ALL, config.params, angle_variance(recordings),
-                       QUANTITIES, paper.steady_rmse, 100.0)
+    return trial.Task(recordings, 'sihd2', ALL, config.params, angle_variance(recordings),
+                      QUANTITIES, paper.steady_rmse, 100.0)
 
 
-def trial_rate(task: search.Task, spec: search.StorageSpec, workers: int, study: str) -> float:
+def trial_rate(task: trial.Task, spec: storage.StorageSpec, workers: int, study: str) -> float:
     """Run one study of :data:`TRIALS` trials; returns its finished trials per second."""
     setup = {'bench': study}
     start = time.perf_counter()
-    studies = search.run_workers([(task, study, TRIALS)], spec, workers, setup, 0,
-                                 lambda count: None)
+    studies = run_workers([(task, study, TRIALS)], spec, workers, setup, 0,
+                          lambda count: None)
     wall = time.perf_counter() - start
     finished = sum(t.state.is_finished() for t in studies[0].get_trials(deepcopy=False))
     if finished != TRIALS:
@@ -64,19 +66,19 @@ def main() -> None:
     task = bundled_task()
     servers = postgres_server()
     with tempfile.TemporaryDirectory(prefix='sihd_bench_storage.') as scratch:
-        stores = [('journal file', lambda run: search.StorageSpec(
+        stores = [('journal file', lambda run: storage.StorageSpec(
                       journal=Path(scratch) / f'{run}.log')),
-                  ('SQLite', lambda run: search.StorageSpec(
+                  ('SQLite', lambda run: storage.StorageSpec(
                       url=f'sqlite:///{scratch}/{run}.db'))]
         server = None
         try:
             server = servers.PostgresServer().start()
             stores.append((f'PostgreSQL {server.binaries.parent.name}',
-                           lambda run: search.StorageSpec(url=server.url)))
+                           lambda run: storage.StorageSpec(url=server.url)))
         except servers.Unavailable as reason:
             print(f'PostgreSQL left out: {reason}')
         try:
-            memory = trial_rate(task, search.StorageSpec(), 1, 'memory')
+            memory = trial_rate(task, storage.StorageSpec(), 1, 'memory')
             print(f'SIHD-2 trials per second on bags/craft_sim ({TRIALS} trials a study; '
                   f'ratio to in memory, 1 worker: {memory:.2f}/s)')
             print('| storage | 1 worker | 2 workers |')

@@ -20,14 +20,15 @@ import time
 from bench.core import best_of
 import numpy as np
 
+from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.bags.reader import GroundTruth, JointStates
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
 from sihd_ros.settings import load_config
-from sihd_ros.tune import data
+from sihd_ros.tune import recording as data
 from sihd_ros.tune.objectives import evaluate, joint_lags, run_method, score, summarise
-from sihd_ros.tune.search import with_values
+from sihd_ros.tune.space import with_values
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -75,7 +76,7 @@ def trade_off() -> None:
         summary = summarise([figures])
         lags = joint_lags(recording, estimate)
         cells = []
-        for key in data.QUANTITIES:
+        for key in QUANTITIES:
             lag = np.median([x.seconds for x in lags[key] if x.seconds is not None]) * 1e3
             cells += [f'{lag:.0f}', f'{summary.steady_rmse[key]:.3g}',
                       f'{summary.smoothing[key]:.0f}']

@@ -1,8 +1,9 @@
 """The replay's estimate source: every method over the recording, a block at a time.
 
 The node's estimator (``config.estimator``) runs as the node would; the other
-estimators of the report run on the samples, steps and resets it took; Diop
-et al. and backward difference run on the gap-filled angles. Diop's FFTs
+estimators of the report and backward difference
+(:mod:`sihd_ros.analysis.backward`) run on the samples, steps and resets it
+took; Diop et al. runs on the gap-filled angles. Diop's FFTs
 run one block ahead in a thread (they, the cascade and numpy copies release
 the GIL).
 """
@@ -16,11 +17,12 @@ from typing import Iterator, Optional
 
 import numpy as np
 
+from sihd_ros.analysis.backward import TakenBackwardDifference
 from sihd_ros.analysis.diop_reference import fit_diop
 from sihd_ros.analysis.gaps import fill_gaps
 from sihd_ros.analysis.sampling import advancing_clock
 from sihd_ros.bags.reader import JointStates
-from sihd_ros.estimation import backward_difference, Cascade, Estimate
+from sihd_ros.estimation import Cascade, Estimate
 from sihd_ros.estimator import Filter, FILTER_METHODS, WinchEstimator
 from sihd_ros.replay.gathered import Block, Plan, Timeline
 from sihd_ros.settings import EstimatorConfig
@@ -103,7 +105,7 @@ class EstimateSource:
         self.beside: dict[str, Filter] = {
             m: FILTER_METHODS[m].build(config, len(plan.joint_names)) for m in plan.methods
             if m in FILTER_METHODS and m != node}
-        self.row_steps = timeline.steps
+        self.backward = TakenBackwardDifference(len(plan.joint_names))
         self.diop = _DiopAhead(states, config, plan, timeline, diop_degree, diop_at)
 
     def __enter__(self) -> EstimateSource:
@@ -132,9 +134,8 @@ class EstimateSource:
         result = self.estimator.process(self.states.stamps_ns[rows],
                                         self.states.motor_angles[rows])
         dio = diop_future.result().rows(local)
-        bd_low = max(0, start - 2)
-        bd = backward_difference(filled[bd_low - low:local.stop],
-                                 self.row_steps[bd_low:stop]).rows(slice(start - bd_low, None))
+        # The samples the node's estimator took, as the tuner differences them.
+        bd = self.backward.run(result.angles, result.steps, result.reset)
         estimates = {self.plan.node_method: result.estimate, 'diop': dio,
                      'backward_difference': bd}
         for method, beside in self.beside.items():

@@ -86,8 +86,9 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
 
 def _check(args: argparse.Namespace) -> tuple[str, ...]:
     """Refuse bad options before any work; returns the tuned names."""
-    from sihd_ros.tune import search
-    names = search.parse_tune(args.tune)
+    from sihd_ros.tune.space import parse_tune
+    from sihd_ros.tune.storage import import_optuna, StorageSpec
+    names = parse_tune(args.tune)
     if args.trials < 1:
         raise ValueError(f'--trials {args.trials} must be >= 1')
     if args.jobs < 1:
@@ -102,8 +103,8 @@ def _check(args: argparse.Namespace) -> tuple[str, ...]:
         raise ValueError(f'--holdout {args.holdout:g} must be in [0, 0.5]')
     if not args.diop_span > 0:
         raise ValueError(f'--diop-span {args.diop_span:g} must be > 0')
-    search.import_optuna()
-    search.StorageSpec(url=args.storage).check()
+    import_optuna()
+    StorageSpec(url=args.storage).check()
     return names
 
 

@@ -2,7 +2,7 @@
 
 Figures per joint and quantity: RMSE against the reference after the
 start-up transient, with and without the step windows ("steady"), noise
-(σ at rest or roughness, see :mod:`sihd_ros.tune.data`), smoothing ratio
+(σ at rest or roughness, see :mod:`sihd_ros.tune.noise`), smoothing ratio
 (backward difference's noise over the method's), and for SIHD-2 the share of
 steps inside each stage's first projector domain. Several bags pool their
 squared errors; the smoothing ratio of several bags is the worst one.
@@ -15,10 +15,11 @@ from dataclasses import dataclass
 import functools
 import math
 import os
-from typing import Mapping, Optional, Sequence, TypeVar, Union
+from typing import Mapping, Optional, Sequence, TYPE_CHECKING, TypeVar, Union
 
 import numpy as np
 
+from sihd_ros.analysis.errors import ErrorSums
 from sihd_ros.analysis.lag import estimate_lag, lag_caveat
 from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.analysis.rest import REST_SPEED
@@ -27,7 +28,10 @@ from sihd_ros.estimation import Cascade, CascadeParams, Estimate
 from sihd_ros.estimation.domains import inside_shares
 from sihd_ros.estimation.kalman import angle_variance as kalman_angle_variance
 from sihd_ros.estimation.kalman import batch_kalman, KalmanParams
-from sihd_ros.tune.data import error_sums, noise_of, Recording
+from sihd_ros.tune.noise import noise_of
+
+if TYPE_CHECKING:  # the recordings are built above the trial's scoring
+    from sihd_ros.tune.recording import Recording
 
 Params = Union[CascadeParams, KalmanParams]
 #: A smoothing ratio, or an array of them.
@@ -145,8 +149,7 @@ class Score:
     """Figures of one method on one recording, per joint.
 
     Attributes:
-        squares: Per quantity, (2, J) sums of squared errors: all scored rows, steady rows.
-        counts: Per quantity, (2, J) row counts of the same.
+        errors: Per quantity, the error sums over all scored rows, then over the steady rows.
         noise: Per quantity, (J,) noise.
         smoothing: Per quantity, (J,) backward difference's noise / the method's.
         normalised: Per quantity, (J,) the same normalised to 1 kHz.
@@ -156,8 +159,7 @@ class Score:
             cannot be scored: :mod:`sihd_ros.tune.usability`).
     """
 
-    squares: dict[str, np.ndarray]
-    counts: dict[str, np.ndarray]
+    errors: dict[str, tuple[ErrorSums, ErrorSums]]
     noise: dict[str, np.ndarray]
     smoothing: dict[str, np.ndarray]
     normalised: dict[str, np.ndarray]
@@ -170,15 +172,14 @@ def score(recording: Recording, estimate: Estimate,
           shares: Optional[np.ndarray] = None) -> Score:
     """Score an estimate against the recording's reference."""
     reference = recording.reference
-    squares, counts, noise, smoothing = {}, {}, {}, {}
+    errors, noise, smoothing = {}, {}, {}
     for key in QUANTITIES:
         if key not in reference.values:
             continue
         full = getattr(estimate, key)
-        n_joints = full.shape[1]
-        squares[key], counts[key] = np.zeros((2, n_joints)), np.zeros((2, n_joints), np.int64)
-        error_sums(full, reference.rows, reference.values[key], reference.scored,
-                   reference.steady, squares[key], counts[key])
+        errors[key] = (ErrorSums.zeros(full.shape[1]), ErrorSums.zeros(full.shape[1]))
+        for sums, chosen in zip(errors[key], (reference.scored, reference.steady)):
+            sums.compare(full, reference.rows, reference.values[key], chosen)
         noise[key] = noise_of(full, key, reference, recording.sample_step)
         with np.errstate(invalid='ignore', divide='ignore'):
             smoothing[key] = recording.baseline_noise[key] / noise[key]
@@ -187,7 +188,7 @@ def score(recording: Recording, estimate: Estimate,
     peaks = tuple(s.relative_overshoot
                   for s in step_transients(recording, estimate, every=True)
                   if recording.usability.scored[s.joint])
-    return Score(squares, counts, noise, smoothing, normalised, shares, peaks,
+    return Score(errors, noise, smoothing, normalised, shares, peaks,
                  recording.usability.scored)
 
 
@@ -222,9 +223,12 @@ def summarise(scores: Sequence[Score]) -> Summary:
     A figure nothing is known of (no scored sample, no finite ratio) is NaN.
     """
     rmse, steady, smoothing, normalised = {}, {}, {}, {}
-    for key in scores[0].squares:
-        squares = sum(s.squares[key][:, s.scored].sum(axis=1) for s in scores)
-        counts = sum(s.counts[key][:, s.scored].sum(axis=1) for s in scores)
+    for key in scores[0].errors:
+        # (2, J) stacks summed along the joints, in the order the figures were made in.
+        squares = sum(np.stack([e.squares for e in s.errors[key]])[:, s.scored].sum(axis=1)
+                      for s in scores)
+        counts = sum(np.stack([e.count for e in s.errors[key]])[:, s.scored].sum(axis=1)
+                     for s in scores)
         with np.errstate(invalid='ignore', divide='ignore'):
             pooled = np.sqrt(squares / counts)
         rmse[key], steady[key] = float(pooled[0]), float(pooled[1])

@@ -13,8 +13,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sihd_ros.analysis.quantities import UNITS  # noqa: E402
-from sihd_ros.tune.report import BagResult, LABELS  # noqa: E402
-from sihd_ros.tune.search import Point  # noqa: E402
+from sihd_ros.tune.compare import BagResult  # noqa: E402
+from sihd_ros.tune.methods import LABELS  # noqa: E402
+from sihd_ros.tune.points import Point  # noqa: E402
 
 COLOURS = {'paper': 'tab:gray', 'tuned': 'tab:blue', 'kalman': 'tab:orange',
            'reference': 'k'}

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 import math
 import textwrap
 from typing import Any, Optional, Sequence
@@ -11,105 +10,19 @@ import numpy as np
 
 from sihd_ros.analysis.quantities import cell, json_number, QUANTITIES, UNITS
 from sihd_ros.analysis.transients import BAND, HORIZON
-from sihd_ros.estimation import CascadeParams, Estimate
+from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
 from sihd_ros.report_warnings import markdown_lines, ReportWarning
 from sihd_ros.settings import EstimatorConfig, KALMAN_NAMES, SAME_THETA
-from sihd_ros.tune.data import MIN_REST, Recording
-from sihd_ros.tune.decision import Decision
-from sihd_ros.tune.objectives import (joint_lags, relative_error, run_method, score,
-                                      step_transients, summarise, Summary)
-from sihd_ros.tune.search import Point
+from sihd_ros.tune.choose import DEFAULT_CHOICE, Decision, EstimatorChoice
+from sihd_ros.tune.compare import BagResult
+from sihd_ros.tune.methods import LABELS
+from sihd_ros.tune.objectives import Summary
+from sihd_ros.tune.points import Point
+from sihd_ros.tune.rules import MIN_REST
 from sihd_ros.tune.usability import scored_names
 import yaml
-
-METHODS = ('paper', 'tuned', 'kalman')
-LABELS = {'paper': 'SIHD-2 eq. 32', 'tuned': 'SIHD-2 tuned', 'kalman': 'Kalman (tuned)',
-          'backward_difference': 'backward diff.'}
-#: The report's method of each value of the node's ``estimator``.
-ESTIMATOR_METHODS = {'sihd2': 'tuned', 'kalman': 'kalman'}
-
-
-@dataclass(frozen=True)
-class BagResult:
-    """The three methods on one bag (or one part of it): estimates and figures.
-
-    Attributes:
-        recording: The recording, as scored (the search or held-out part).
-        role: ``tuning`` (search rows), ``held out`` or ``validation``.
-        estimates: Per method, its estimate over the whole recording.
-        joints: Per joint and method, its figures.
-        summary: Per method, the figures pooled over the joints.
-        steps: Per method, each step's peak error and settling time (velocity).
-        reference_error: Per quantity, the reference's own estimated error
-            (RMS over the scored rows, per joint), or None where unknown.
-    """
-
-    recording: Recording
-    role: str
-    estimates: dict[str, Estimate]
-    joints: dict[str, Any]
-    summary: dict[str, Summary]
-    steps: dict[str, list[dict[str, Any]]]
-    reference_error: dict[str, Optional[list[Optional[float]]]]
-
-
-def _reference_error(recording: Recording) -> dict[str, Optional[list[Optional[float]]]]:
-    """Per quantity, RMS over the scored rows of the reference's own standard error."""
-    reference = recording.reference
-    out: dict[str, Optional[list[Optional[float]]]] = {}
-    for key in reference.values:
-        own = reference.own_error.get(key)
-        if own is None:
-            out[key] = None
-            continue
-        chosen = reference.scored & np.isfinite(own)
-        with np.errstate(invalid='ignore', divide='ignore'):
-            rms = np.sqrt((np.where(chosen, own, 0.0) ** 2).sum(axis=0) / chosen.sum(axis=0))
-        out[key] = [json_number(v) for v in rms]
-    return out
-
-
-def _steps(recording: Recording, estimate: Estimate) -> list[dict[str, Any]]:
-    """List the velocity transients of the steps in this part, for the report."""
-    return [{'seconds': s.seconds, 'joint': recording.joint_names[s.joint],
-             'jump': s.jump, 'overshoot': s.overshoot,
-             'relative_overshoot': s.relative_overshoot, 'settling_s': s.settling}
-            for s in step_transients(recording, estimate)]
-
-
-def compare(recording: Recording, role: str, params: dict[str, Any]) -> BagResult:
-    """Run paper, tuned and Kalman over one bag and gather per-joint figures."""
-    estimates: dict[str, Estimate] = {}
-    joints: dict[str, dict[str, Any]] = {name: {} for name in recording.joint_names}
-    summary: dict[str, Summary] = {}
-    steps: dict[str, list[dict[str, Any]]] = {}
-    for method, chosen in params.items():
-        estimate, shares = run_method(recording, chosen)
-        figures = score(recording, estimate, shares)
-        summary[method] = summarise([figures])
-        lags = joint_lags(recording, estimate)
-        estimates[method] = estimate
-        steps[method] = _steps(recording, estimate)
-        for j, name in enumerate(recording.joint_names):
-            entry: dict[str, Any] = {}
-            for key in figures.squares:
-                squares, counts = figures.squares[key][:, j], figures.counts[key][:, j]
-                with np.errstate(invalid='ignore', divide='ignore'):
-                    rmse = np.sqrt(squares / counts)
-                lag = lags[key][j]
-                entry[key] = {'rmse': json_number(rmse[0]), 'steady_rmse': json_number(rmse[1]),
-                              'lag_s': json_number(lag.seconds), 'lag_caveat': lag.caveat,
-                              'noise': json_number(figures.noise[key][j]),
-                              'smoothing': json_number(figures.smoothing[key][j]),
-                              'normalised_smoothing': json_number(figures.normalised[key][j])}
-            if shares is not None:
-                entry['inside_share'] = [json_number(v) for v in shares[j]]
-            joints[name][method] = entry
-    return BagResult(recording, role, estimates, joints, summary, steps,
-                     _reference_error(recording))
-
 
 def warnings_of(results: Sequence[BagResult], decision: Decision) -> list[str]:
     """Figures that mean nothing or sets that misbehave, in words."""
@@ -148,85 +61,6 @@ def warnings_of(results: Sequence[BagResult], decision: Decision) -> list[str]:
                         out.append(f'{bag}: {name}: no {key} lag for {LABELS[method]} '
                                    f'({figures["lag_caveat"] or "not a finite number"})')
     return out
-
-
-@dataclass(frozen=True)
-class EstimatorChoice:
-    """The ``estimator`` tuned.yaml sets, and why.
-
-    Attributes:
-        estimator: ``sihd2`` or ``kalman``.
-        reason: Why, in a sentence (the report and tuned.yaml say it).
-        compared_on: Role of the bags ``best`` compared on, else None.
-        errors: With ``best``, the compared error of each estimator.
-    """
-
-    estimator: str
-    reason: str
-    compared_on: Optional[str] = None
-    errors: dict[str, float] = field(default_factory=dict)
-
-    def as_dict(self) -> dict[str, Any]:
-        """JSON form, for report.json."""
-        return {'written': self.estimator, 'reason': self.reason,
-                'compared_on': self.compared_on,
-                'errors': {k: json_number(v) for k, v in self.errors.items()}}
-
-
-DEFAULT_CHOICE = EstimatorChoice('sihd2', 'the default (--estimator sihd2): SIHD-2 is the '
-                                 "package's reference; the tuned Kalman filter is written "
-                                 'beside it for comparison')
-
-
-def choose_estimator(option: str, results: Sequence[BagResult], quantities: Sequence[str],
-                     min_smoothing: float, keep_tuned: bool = True) -> EstimatorChoice:
-    """Choose the estimator tuned.yaml runs: ``--estimator``, or for ``best`` the lower error.
-
-    ``best`` compares the SIHD-2 set tuned.yaml carries (eq. 32 when the tuned
-    set lost the held-out check, ``keep_tuned`` false) with the tuned Kalman
-    filter on the data the search never saw: the held-out rows of the tuning
-    bags and the ``--validate`` bags, else (``--holdout 0``, no ``--validate``)
-    the tuning bags. The error is the search's, the worst over the objective's
-    quantities of the steady RMSE over eq. 32's, in a geometric mean over the bags; a
-    method whose worst normalised smoothing ratio there falls under
-    ``min_smoothing`` (the noise criterion both sets were chosen at) is chosen
-    only when neither meets it.
-    """
-    if option != 'best':
-        if option == DEFAULT_CHOICE.estimator:
-            return DEFAULT_CHOICE
-        return EstimatorChoice(option, f'--estimator {option}')
-    unseen = [r for r in results if r.role in ('held out', 'validation')]
-    role = 'held out' if unseen else 'tuning'
-    held_out = unseen or [r for r in results if r.role == 'tuning']
-    methods = dict(ESTIMATOR_METHODS, **({} if keep_tuned else {'sihd2': 'paper'}))
-    errors, smoothing = {}, {}
-    for estimator, method in methods.items():
-        ratios = [relative_error(r.summary[method].steady_rmse, r.summary['paper'].steady_rmse,
-                                 quantities) for r in held_out]
-        errors[estimator] = (math.exp(sum(math.log(x) for x in ratios) / len(ratios))
-                             if all(math.isfinite(x) for x in ratios) else math.inf)
-        # The worst ratio; NaN (no noise figure) does not meet the floor.
-        smoothing[estimator] = min(-math.inf if math.isnan(x) else x for x in (
-            r.summary[method].normalised_smoothing[k] for r in held_out for k in quantities))
-    where = ('the held-out rows and --validate bags (not tuned on)' if unseen else
-             'the tuning bags (--holdout 0 and no --validate bag: nothing was held out; '
-             'keep a share out for a fair choice)')
-    figures = '; '.join(f'{LABELS[methods[e]]} {cell(errors[e])}, smoothing '
-                        f'{cell(smoothing[e])}' for e in errors)
-    eligible = [e for e in errors if smoothing[e] >= min_smoothing]
-    floor = '' if len(eligible) == len(errors) else (
-        f'; only {eligible[0]} reaches the smoothing floor {min_smoothing:g} there' if eligible
-        else f'; neither reaches the smoothing floor {min_smoothing:g} there')
-    chosen = min(eligible or errors, key=lambda e: (errors[e], e != DEFAULT_CHOICE.estimator))
-    if not math.isfinite(errors[chosen]):
-        return EstimatorChoice(DEFAULT_CHOICE.estimator, f'--estimator best: no finite error '
-                               f'on {where} ({figures}); kept sihd2', role, errors)
-    return EstimatorChoice(chosen, (
-        f'--estimator best: {LABELS[methods[chosen]]} has the lower steady error '
-        f'on {where}, relative to eq. 32 (worst of {", ".join(quantities)}, geometric '
-        'mean over the bags): '
-        f'{figures}{floor}'), role, errors)
 
 
 def _front(points: Sequence[Point]) -> list[dict[str, Any]]:

@@ -22,13 +22,16 @@ from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.progress import progress_bar
 from sihd_ros.report_warnings import print_warnings
 from sihd_ros.settings import EstimatorConfig
-from sihd_ros.tune import search
 from sihd_ros.tune.choices import OBJECTIVES, TuneOptions
-from sihd_ros.tune.data import part, prepare, Recording
-from sihd_ros.tune.decision import decide, Decision
+from sihd_ros.tune.choose import choose_estimator, choose_set, decide, Decision, EstimatorChoice
+from sihd_ros.tune.compare import BagResult, compare
 from sihd_ros.tune.objectives import angle_variance, evaluate, Summary
-from sihd_ros.tune.report import (BagResult, build_report, choose_estimator, compare,
-                                  EstimatorChoice, markdown, tuned_yaml, warnings_of)
+from sihd_ros.tune.points import best_smoothing, pareto_front, Point, points
+from sihd_ros.tune.recording import part, prepare, Recording
+from sihd_ros.tune.report import build_report, markdown, tuned_yaml, warnings_of
+from sihd_ros.tune.storage import StorageSpec
+from sihd_ros.tune.trial import Task
+from sihd_ros.tune.workers import run_workers
 from sihd_ros.tune.usability import require_scorable
 
 __all__ = ['Outcome', 'read_recordings', 'tune', 'write_outputs']
@@ -59,10 +62,10 @@ class Outcome:
     params: dict[str, Any]
     written: Any
     report: dict[str, Any]
-    every: dict[str, list[search.Point]]
-    fronts: dict[str, list[search.Point]]
-    chosen: dict[str, search.Point]
-    paper_point: search.Point
+    every: dict[str, list[Point]]
+    fronts: dict[str, list[Point]]
+    chosen: dict[str, Point]
+    paper_point: Point
     results: list[BagResult]
     choice: EstimatorChoice
 
@@ -106,8 +109,8 @@ def _quantities(objective: Optional[str], recordings: Sequence[Recording]) -> tu
     return wanted
 
 
-def _search(options: TuneOptions, tasks: Sequence[search.Task], setup: dict[str, Any]
-            ) -> dict[str, list[search.Point]]:
+def _search(options: TuneOptions, tasks: Sequence[Task], setup: dict[str, Any]
+            ) -> dict[str, list[Point]]:
     """Run both studies; returns every finished trial per method."""
     trials = {'sihd2': options.trials,
               'kalman': max(KALMAN_TRIALS, round(KALMAN_SHARE * options.trials))}
@@ -116,26 +119,26 @@ def _search(options: TuneOptions, tasks: Sequence[search.Task], setup: dict[str,
     with tempfile.TemporaryDirectory(prefix='sihd_tune.') as scratch:
         journal = (Path(scratch) / 'journal.log'
                    if options.storage is None and options.jobs > 1 else None)
-        spec = search.StorageSpec(url=options.storage, journal=journal)
+        spec = StorageSpec(url=options.storage, journal=journal)
         with progress_bar('trials', total=sum(trials.values()), unit='trial') as advance:
-            studies = search.run_workers(jobs, spec, options.jobs, setup, options.seed,
+            studies = run_workers(jobs, spec, options.jobs, setup, options.seed,
                                          advance)
-        return {m: search.points(s) for m, s in zip(('sihd2', 'kalman'), studies)}
+        return {m: points(s) for m, s in zip(('sihd2', 'kalman'), studies)}
 
 
-def _choose(options: TuneOptions, every: dict[str, list[search.Point]],
-            quantities: Sequence[str]) -> dict[str, search.Point]:
+def _choose(options: TuneOptions, every: dict[str, list[Point]],
+            quantities: Sequence[str]) -> dict[str, Point]:
     """Return the chosen point per method; ValueError says the best reached if none is."""
     chosen = {}
-    for method, points in every.items():
-        point = search.choose(points, quantities, options.error_margin)
+    for method, found in every.items():
+        point = choose_set(found, quantities, options.error_margin)
         if point is None:
-            best = search.best_smoothing(points)
+            best = best_smoothing(found)
             reached = ('no trial' if best is None else
                        f'the smoothest non-degenerate trial reached {best:.3g}')
             limit = ('' if options.max_overshoot is None else
                      f', overshoot <= {options.max_overshoot:g} of the jump')
-            raise ValueError(f'no {method} set of {len(points)} trials is feasible '
+            raise ValueError(f'no {method} set of {len(found)} trials is feasible '
                              f'(smoothing ratio normalised to 1 kHz >= '
                              f'{options.min_smoothing:g}, inside share >= '
                              f'{MIN_INSIDE_SHARE:g}{limit}): {reached}; lower '
@@ -154,7 +157,7 @@ def _report_setup(options: TuneOptions, kinds: Sequence[str], quantities: Sequen
         'min_smoothing': options.min_smoothing, 'min_inside_share': MIN_INSIDE_SHARE,
         'error_margin': options.error_margin, 'holdout': options.holdout,
         'max_overshoot': options.max_overshoot, 'study': options.study, 'seed': options.seed,
-        'storage': options.storage and search.StorageSpec(options.storage).label,
+        'storage': options.storage and StorageSpec(options.storage).label,
         'date': datetime.now(timezone.utc).strftime('%Y-%m-%dT%H:%M:%SZ'),
     }
 
@@ -187,7 +190,7 @@ def tune(options: TuneOptions, config: EstimatorConfig) -> Outcome:
     paper = evaluate(searched, config.params)
     variance = angle_variance(tuning)
     step = float(np.median([r.sample_step for r in tuning]))
-    tasks = [search.Task(tuple(searched), method, options.names, config.params, variance,
+    tasks = [Task(tuple(searched), method, options.names, config.params, variance,
                          quantities, paper.steady_rmse, options.min_smoothing, step,
                          options.max_overshoot if method == 'sihd2' else None)
              for method in ('sihd2', 'kalman')]
@@ -203,7 +206,7 @@ def tune(options: TuneOptions, config: EstimatorConfig) -> Outcome:
     results = [compare(r, 'tuning', params) for r in searched]
     results += [compare(r, 'held out', params) for r in held]
     results += [compare(r, 'validation', params) for r in checking]
-    fronts = {m: search.pareto_front(p) for m, p in every.items()}
+    fronts = {m: pareto_front(p) for m, p in every.items()}
     choice = choose_estimator(options.estimator, results, quantities, options.min_smoothing,
                               decision.keep_tuned)
     report = build_report(_report_setup(options, kinds, quantities), params, chosen, fronts,
@@ -215,9 +218,9 @@ def tune(options: TuneOptions, config: EstimatorConfig) -> Outcome:
                    choice)
 
 
-def _paper_point(task: search.Task, paper: Summary) -> search.Point:
+def _paper_point(task: Task, paper: Summary) -> Point:
     error, noise = task.objectives(paper)[:2]
-    return search.Point(-1, error, noise, True, paper.as_dict(), {})
+    return Point(-1, error, noise, True, paper.as_dict(), {})
 
 
 def write_outputs(outcome: Outcome, folder: Path, min_smoothing: float, plots: bool) -> None:

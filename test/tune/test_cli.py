@@ -19,7 +19,7 @@ from sihd_ros.messages.cdr import joint_state_layout
 from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.settings import load_config, load_parameters
 from sihd_ros.tune.cli import main
-from sihd_ros.tune.data import prepare
+from sihd_ros.tune.recording import prepare
 from sihd_ros.tune.objectives import evaluate
 
 # numpy's and Python's own warnings fail these tests: each condition is the tool's.

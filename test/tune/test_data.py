@@ -9,8 +9,9 @@ from sihd_ros.bags.reader import BagError, read_bag
 from sihd_ros.estimation import CascadeParams, timing
 from sihd_ros.estimator import WinchEstimator
 from sihd_ros.settings import load_config
-from sihd_ros.tune.data import (moving_average, prepare, REST_FRACTION, REST_SETTLE,
-                                STEP_WINDOW, TRANSIENT)
+from sihd_ros.tune.recording import prepare
+from sihd_ros.tune.rules import (moving_average, REST_FRACTION, REST_SETTLE, STEP_WINDOW,
+                                 TRANSIENT)
 from sihd_ros.tune.objectives import run_method
 
 # numpy's and Python's own warnings fail these tests: each condition is the tool's.
@@ -118,7 +119,7 @@ def test_diop_reference_follows_the_rate_and_the_stamps(case, states_bag, tmp_pa
 
 def test_step_windows_are_the_rows_within_them_sorted_or_not() -> None:
     """The one-pass windows equal a row-by-row mask, also when stamps go backwards."""
-    from sihd_ros.tune.data import _within
+    from sihd_ros.tune.rules import _within
     rng = np.random.default_rng(0)
     for trial in range(40):
         t = rng.uniform(0, 10, 300)

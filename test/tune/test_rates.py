@@ -14,11 +14,12 @@ from sihd_ros.estimation import CascadeParams
 from sihd_ros.settings import load_config
 from sihd_ros.tune.choices import ALL
 from sihd_ros.tune.cli import main
-from sihd_ros.tune.data import held_out_rows, part, prepare
-from sihd_ros.tune.decision import decide
+from sihd_ros.tune.choose import decide
 from sihd_ros.tune.objectives import evaluate, normalised_smoothing
-from sihd_ros.tune.search import (dimensions, HAND_POINTS, KALMAN_SPACE, SIHD_SPACE, Task,
-                                  with_values)
+from sihd_ros.tune.recording import part, prepare
+from sihd_ros.tune.rules import held_out_rows
+from sihd_ros.tune.space import dimensions, HAND_POINTS, KALMAN_SPACE, SIHD_SPACE, with_values
+from sihd_ros.tune.trial import Task
 
 ROOT = Path(__file__).resolve().parents[2]
 REAL = ROOT / 'bags' / 'real'

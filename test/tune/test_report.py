@@ -13,11 +13,11 @@ from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.kalman import KalmanParams
 from sihd_ros.settings import ESTIMATORS, load_config, load_parameters
 from sihd_ros.tune.cli import ESTIMATOR_CHOICES
-from sihd_ros.tune.data import prepare
-from sihd_ros.tune.decision import decide
+from sihd_ros.tune.choose import choose_estimator, decide, EstimatorChoice
+from sihd_ros.tune.compare import BagResult, compare
 from sihd_ros.tune.objectives import Summary
-from sihd_ros.tune.report import (BagResult, choose_estimator, compare, EstimatorChoice,
-                                  tuned_yaml, warnings_of)
+from sihd_ros.tune.recording import prepare
+from sihd_ros.tune.report import tuned_yaml, warnings_of
 import yaml
 
 # numpy's and Python's own warnings fail these tests: each condition is the tool's.

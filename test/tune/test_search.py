@@ -8,7 +8,10 @@ import pytest
 
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.tune.objectives import relative_error
-from sihd_ros.tune.search import ALL, choose, pareto_front, parse_tune, Point, with_values
+from sihd_ros.tune.choices import ALL
+from sihd_ros.tune.choose import choose_set
+from sihd_ros.tune.points import pareto_front, Point
+from sihd_ros.tune.space import parse_tune, with_values
 
 
 def point(number: int, error: float, noise: float, feasible: bool = True,
@@ -35,8 +38,8 @@ def test_front_and_choice() -> None:
               point(3, 0.1, 0.02, feasible=False), point(4, 0.01, 1e-9, share=0.01),
               point(5, math.inf, math.inf, feasible=False)]
     assert [p.number for p in pareto_front(points)] == [0, 1, 3]
-    assert choose(points, ('velocity',)).number == 1  # 3 is too noisy, 4 frozen
-    assert choose(points[3:4], ('velocity',)) is None
+    assert choose_set(points, ('velocity',)).number == 1  # 3 is too noisy, 4 frozen
+    assert choose_set(points[3:4], ('velocity',)) is None
 
 
 def test_choice_never_worse_than_the_best_start_in_any_quantity() -> None:
@@ -47,8 +50,8 @@ def test_choice_never_worse_than_the_best_start_in_any_quantity() -> None:
     points = [trial(0, 1.0, 1.0, 1.0, start=True), trial(1, 0.3, 0.1, 0.9, start=True),
               trial(2, 0.2, 0.4, 0.1),  # lower error, but worse velocity than start 1
               trial(3, 0.25, 0.09, 0.7)]
-    assert choose(points, ('velocity', 'acceleration')).number == 3
-    assert choose(points, ('acceleration',)).number == 2
+    assert choose_set(points, ('velocity', 'acceleration')).number == 3
+    assert choose_set(points, ('acceleration',)).number == 2
 
 
 def test_choice_never_worse_than_the_base_set_in_any_quantity() -> None:
@@ -61,7 +64,7 @@ def test_choice_never_worse_than_the_base_set_in_any_quantity() -> None:
               trial(1, 0.6, 2.0, 0.18, start_point=1.0),  # best start: slow, smooth
               trial(2, 0.3, 1.2, 0.075),  # least error, but a worse velocity than eq. 32's
               trial(3, 0.39, 0.9, 0.17)]
-    assert choose(points, ('velocity', 'acceleration')).number == 3
+    assert choose_set(points, ('velocity', 'acceleration')).number == 3
 
 
 def test_the_error_is_the_worst_quantity_relative_to_eq32() -> None:

@@ -1,0 +1,206 @@
+"""Every choice the tuner makes, in one place.
+
+* :func:`choose_reference`: which reference a recording is scored against.
+* :func:`choose_set`: which finished trial of a search is the tuned set.
+* :func:`decide`: whether ``tuned.yaml`` carries it, judged on data the
+  search never saw, and which of its parameters it writes as tuned
+  (:class:`Decision`: a parameter that moves only a quantity nothing
+  judged keeps its base value).
+* :func:`choose_estimator`: which estimator ``tuned.yaml`` runs.
+
+The set choice: admissible are the feasible trials at least as good, in
+every objective quantity, as the base set (eq. 32 unless ``--params`` says
+otherwise) and as the best feasible starting point (the base and the hand
+changes of :data:`~sihd_ros.tune.space.HAND_POINTS`, tried first): the search
+may not trade one quantity's accuracy for the other's against a set already
+known. The chosen set is the least noisy admissible trial whose error is
+within ``margin`` of the least.
+
+The held-out verdict: the held-out rows of the tuning bags
+(:func:`~sihd_ros.tune.recording.part`) and every ``--validate`` bag judge
+the chosen sets: pooled over them, each judged quantity's steady RMSE
+relative to eq. 32's, the worst of them as the search's error (so the
+searched set is written only if it beats eq. 32 in every quantity there).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+from typing import Any, Mapping, Optional, Sequence, TYPE_CHECKING
+
+from sihd_ros.analysis.quantities import cell, json_number
+from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
+from sihd_ros.messages.names import GROUND_TRUTH
+from sihd_ros.tune.methods import ESTIMATOR_METHODS, LABELS
+from sihd_ros.tune.objectives import evaluate, relative_error
+from sihd_ros.tune.points import Point
+
+if TYPE_CHECKING:
+    from sihd_ros.tune.compare import BagResult
+    from sihd_ros.tune.recording import Recording
+
+__all__ = ['choose_estimator', 'choose_reference', 'choose_set', 'decide', 'Decision',
+           'DEFAULT_CHOICE', 'EstimatorChoice']
+
+
+def choose_reference(asked: str, path: Path, states: JointStates,
+                     truth: Optional[GroundTruth]) -> str:
+    """Resolve ``auto`` and check the asked reference exists; BagError names the bag."""
+    if asked == 'truth' and truth is None:
+        raise BagError(f'{path}: --reference truth, but the bag has no {GROUND_TRUTH} '
+                       'with every joint')
+    if asked == 'measured' and states.motor_velocities is None:
+        raise BagError(f'{path}: --reference measured, but no JointState message has '
+                       'a velocity field (the driver does not fill it)')
+    if asked != 'auto':
+        return asked
+    if truth is not None:
+        return 'truth'
+    return 'measured' if states.motor_velocities is not None else 'smoother'
+
+
+def choose_set(candidates: Sequence[Point], quantities: Sequence[str], margin: float = 0.0
+           ) -> Optional[Point]:
+    """Return the chosen point (see the module docstring), or None if none is feasible.
+
+    Among the admissible points, the least noisy of those whose error is
+    within ``margin`` (a share) of the least error: smoothness bought for
+    little error, by a rule that reads the same at any rate.
+    """
+    feasible = [p for p in candidates if p.feasible and not p.frozen]
+    starts = [p for p in feasible if p.figures.get('start_point')]
+    if starts:
+        known = [min(starts, key=lambda p: (p.error, p.noise))]
+        known += [p for p in starts if p.figures.get('base_point')]
+        feasible = [p for p in feasible
+                    if all(_steady(p, k) <= _steady(s, k) for s in known for k in quantities)]
+    if not feasible:
+        return None
+    least = min(p.error for p in feasible)
+    return min((p for p in feasible if p.error <= least * (1.0 + margin)),
+               key=lambda p: (p.noise, p.error))
+
+
+def _steady(point: Point, quantity: str) -> float:
+    value = point.figures.get(f'{quantity}_steady_rmse')
+    return math.inf if value is None else value
+
+
+@dataclass(frozen=True)
+class Decision:
+    """The held-out verdict.
+
+    Attributes:
+        errors: Per method (``paper``, ``tuned``, ``kalman``), its relative
+            error on the held-out data (eq. 32: 1), or None without any.
+        steady_rmse: Per method and quantity, the pooled steady RMSE there.
+        keep_tuned: Whether ``tuned.yaml`` carries the searched set (else eq. 32).
+    """
+
+    errors: dict[str, Optional[float]]
+    steady_rmse: dict[str, dict[str, float]]
+    keep_tuned: bool
+
+    @property
+    def judged(self) -> bool:
+        """Whether any held-out data judged the sets."""
+        return self.errors.get('tuned') is not None
+
+
+def decide(held_out: Sequence[Recording], params: Mapping[str, Any],
+           quantities: Sequence[str]) -> Decision:
+    """Score every method on the held-out recordings and decide what to write.
+
+    Without held-out data (``--holdout 0`` and no ``--validate``) nothing is
+    judged and the searched set is kept, as the report says.
+    """
+    if not held_out:
+        return Decision(dict.fromkeys(params), {}, True)
+    steady = {method: evaluate(held_out, chosen).steady_rmse
+              for method, chosen in params.items()}
+    errors: dict[str, Optional[float]] = {
+        method: relative_error(steady[method], steady['paper'], quantities)
+        for method in params}
+    tuned = errors['tuned']
+    return Decision(errors, steady, tuned is not None and tuned < 1.0)
+
+
+@dataclass(frozen=True)
+class EstimatorChoice:
+    """The ``estimator`` tuned.yaml sets, and why.
+
+    Attributes:
+        estimator: ``sihd2`` or ``kalman``.
+        reason: Why, in a sentence (the report and tuned.yaml say it).
+        compared_on: Role of the bags ``best`` compared on, else None.
+        errors: With ``best``, the compared error of each estimator.
+    """
+
+    estimator: str
+    reason: str
+    compared_on: Optional[str] = None
+    errors: dict[str, float] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON form, for report.json."""
+        return {'written': self.estimator, 'reason': self.reason,
+                'compared_on': self.compared_on,
+                'errors': {k: json_number(v) for k, v in self.errors.items()}}
+
+
+DEFAULT_CHOICE = EstimatorChoice('sihd2', 'the default (--estimator sihd2): SIHD-2 is the '
+                                 "package's reference; the tuned Kalman filter is written "
+                                 'beside it for comparison')
+
+
+def choose_estimator(option: str, results: Sequence[BagResult], quantities: Sequence[str],
+                     min_smoothing: float, keep_tuned: bool = True) -> EstimatorChoice:
+    """Choose the estimator tuned.yaml runs: ``--estimator``, or for ``best`` the lower error.
+
+    ``best`` compares the SIHD-2 set tuned.yaml carries (eq. 32 when the tuned
+    set lost the held-out check, ``keep_tuned`` false) with the tuned Kalman
+    filter on the data the search never saw: the held-out rows of the tuning
+    bags and the ``--validate`` bags, else (``--holdout 0``, no ``--validate``)
+    the tuning bags. The error is the search's, the worst over the objective's
+    quantities of the steady RMSE over eq. 32's, in a geometric mean over the bags; a
+    method whose worst normalised smoothing ratio there falls under
+    ``min_smoothing`` (the noise criterion both sets were chosen at) is chosen
+    only when neither meets it.
+    """
+    if option != 'best':
+        if option == DEFAULT_CHOICE.estimator:
+            return DEFAULT_CHOICE
+        return EstimatorChoice(option, f'--estimator {option}')
+    unseen = [r for r in results if r.role in ('held out', 'validation')]
+    role = 'held out' if unseen else 'tuning'
+    held_out = unseen or [r for r in results if r.role == 'tuning']
+    methods = dict(ESTIMATOR_METHODS, **({} if keep_tuned else {'sihd2': 'paper'}))
+    errors, smoothing = {}, {}
+    for estimator, method in methods.items():
+        ratios = [relative_error(r.summary[method].steady_rmse, r.summary['paper'].steady_rmse,
+                                 quantities) for r in held_out]
+        errors[estimator] = (math.exp(sum(math.log(x) for x in ratios) / len(ratios))
+                             if all(math.isfinite(x) for x in ratios) else math.inf)
+        # The worst ratio; NaN (no noise figure) does not meet the floor.
+        smoothing[estimator] = min(-math.inf if math.isnan(x) else x for x in (
+            r.summary[method].normalised_smoothing[k] for r in held_out for k in quantities))
+    where = ('the held-out rows and --validate bags (not tuned on)' if unseen else
+             'the tuning bags (--holdout 0 and no --validate bag: nothing was held out; '
+             'keep a share out for a fair choice)')
+    figures = '; '.join(f'{LABELS[methods[e]]} {cell(errors[e])}, smoothing '
+                        f'{cell(smoothing[e])}' for e in errors)
+    eligible = [e for e in errors if smoothing[e] >= min_smoothing]
+    floor = '' if len(eligible) == len(errors) else (
+        f'; only {eligible[0]} reaches the smoothing floor {min_smoothing:g} there' if eligible
+        else f'; neither reaches the smoothing floor {min_smoothing:g} there')
+    chosen = min(eligible or errors, key=lambda e: (errors[e], e != DEFAULT_CHOICE.estimator))
+    if not math.isfinite(errors[chosen]):
+        return EstimatorChoice(DEFAULT_CHOICE.estimator, f'--estimator best: no finite error '
+                               f'on {where} ({figures}); kept sihd2', role, errors)
+    return EstimatorChoice(chosen, (
+        f'--estimator best: {LABELS[methods[chosen]]} has the lower steady error '
+        f'on {where}, relative to eq. 32 (worst of {", ".join(quantities)}, geometric '
+        'mean over the bags): '
+        f'{figures}{floor}'), role, errors)

@@ -1,0 +1,178 @@
+"""The search space: how each tunable name is sampled, in units that mean the same at any rate.
+
+:data:`SIHD_SPACE` and :data:`KALMAN_SPACE` give each name's kind and range;
+:func:`dimensions` turns them into Optuna's dimensions at a recording's
+median step; :func:`with_values` puts sampled values into a base set.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Mapping, Optional
+
+from sihd_ros.estimation import CascadeParams
+from sihd_ros.tune.choices import ALL
+
+__all__ = ['Dimension', 'dimensions', 'HAND_POINTS', 'KALMAN_SPACE', 'MAX_ONE_MINUS_THETA',
+           'parse_tune', 'Range', 'SIHD_SPACE', 'with_values']
+
+
+@dataclass(frozen=True)
+class Range:
+    """How one tunable name is sampled: a kind, and the range of the sampled quantity.
+
+    Attributes:
+        kind: ``linear`` or ``log`` (the value itself); ``rate``: θ through
+            (1 − θ)/h (1/s); ``ratio``: θb through (1 − θb)/(1 − θ) of the θ
+            named by ``of`` (1 − θb at most :data:`MAX_ONE_MINUS_THETA`);
+            ``relative``: λ through λ·h/(1 − θ) of the θ named by ``of``;
+            ``bandwidth``: the Kalman q through (q/(r·h))^(1/6) (rad/s).
+        low, high: The sampled quantity's range (log-uniform but ``linear``).
+        of: The θ a ``relative`` λ or a ``ratio`` θb is sampled against.
+    """
+
+    kind: str
+    low: float
+    high: float
+    of: Optional[str] = None
+
+
+#: How each tunable name is sampled, in units that mean the same at every rate
+#: (a dense-search study at 30 Hz–1 kHz: README, Tuning):
+#:
+#: * θa through (1 − θa)/h: inside its first projector domain a stage corrects
+#:   z1 by (1 − θa)·e per step, a gain per second of (1 − θa)/h; the velocity
+#:   optima fall at 5–11 /s at every rate. 1 − θ stays ≤
+#:   :data:`MAX_ONE_MINUS_THETA`; the range holds eq. 32 (θ2 = 0.999 is
+#:   0.03 /s at 30 Hz).
+#: * θ1b through (1 − θ1b)/(1 − θ1), log-uniform around 1 (θ1b = θ1): searched
+#:   apart from θ1 (eq. 27 names two), since at 30 Hz the optimum wants
+#:   1 − θ1b ≈ 1.9 (1 − θ1) and the velocity error falls 2.8×; near 1 elsewhere.
+#:   As a ratio it leaves θ1's own optimum where it is (sampled absolutely, as
+#:   (1 − θ1b)/h², it moved it and lost at 100 Hz).
+#: * λ1, λ3 relative to their stage's (1 − θa)/h: at λ·h/(1 − θa) ≥ ≈1 the
+#:   first domain holds and λ has no effect at all, below it the explicit branch
+#:   acts; the same figure at every rate.
+#: * λ2, λ4 absolute: they act as continuous-time gains (λ2 optima ≈ 1e3 at
+#:   every rate).
+SIHD_SPACE = {
+    'alpha': Range('linear', 0.5, 0.999),
+    'mu': Range('log', 0.1, 10.0),
+    'theta_1': Range('rate', 0.01, 1000.0),
+    'theta_1b': Range('ratio', 0.2, 5.0, of='theta_1'),
+    'lambda_1': Range('relative', 1.0, 1e5, of='theta_1'),
+    'lambda_2': Range('log', 10.0, 1e6),
+    'theta_2': Range('rate', 0.01, 1000.0),
+    'theta_2b': Range('rate', 0.01, 1000.0),
+    'lambda_3': Range('relative', 0.3, 1e5, of='theta_2'),
+    'lambda_4': Range('log', 1.0, 1e5),
+}
+
+
+#: The Kalman baseline's jerk density q (rad²/s⁵) through its bandwidth
+#: ω = (q / (r·h))^(1/6) rad/s (the angle noise density r·h), log-uniform, at
+#: most π/h; r is estimated from the data. The optima fall at 19–37 rad/s.
+KALMAN_SPACE = {'jerk_density': Range('bandwidth', 3.0, 300.0)}
+
+
+#: Largest 1 − θ sampled (θ ≥ 0.05).
+MAX_ONE_MINUS_THETA = 0.95
+
+
+#: Starting points tried first: eq. 32 itself and the one-number hand changes
+#: of the design notes §8 (θ1 = 0.995, both of its projectors; θ2 = 0.99).
+HAND_POINTS: tuple[dict[str, float], ...] = ({}, {'theta_1': 0.995},
+                                             {'theta_1': 0.995, 'theta_2': 0.99})
+
+
+#: Optuna's name of each kind's sampled quantity, from the parameter's name.
+_KEYS = {'rate': '(1-{name})/h', 'bandwidth': 'bandwidth',
+         'relative': '{name}*h/(1-{of})', 'ratio': '(1-{name})/(1-{of})'}
+
+
+@dataclass(frozen=True)
+class Dimension:
+    """One sampled parameter: Optuna's name and range, and the map to the parameter.
+
+    Attributes:
+        name: The parameter.
+        kind: See :class:`Range`.
+        key: Optuna's name of the sampled quantity.
+        low, high: Its range (rate bounds applied).
+        of: The θ of a ``relative`` λ or a ``ratio`` θb.
+    """
+
+    name: str
+    kind: str
+    key: str
+    low: float
+    high: float
+    of: Optional[str] = None
+
+    @property
+    def log(self) -> bool:
+        """Whether the quantity is sampled log-uniformly."""
+        return self.kind != 'linear'
+
+    def value(self, sampled: float, step: float, angle_variance: float,
+              theta: float = math.nan) -> float:
+        """Return the parameter's value of a sampled quantity (``theta``: the θ of ``of``)."""
+        if self.kind == 'rate':
+            return 1.0 - sampled * step
+        if self.kind == 'relative':
+            return sampled * (1.0 - theta) / step
+        if self.kind == 'ratio':
+            return max(1.0 - sampled * (1.0 - theta), 1.0 - MAX_ONE_MINUS_THETA)
+        if self.kind == 'bandwidth':
+            return float(sampled ** 6 * angle_variance * step)
+        return sampled
+
+    def sampled(self, value: float, step: float, angle_variance: float,
+                theta: float = math.nan) -> float:
+        """Return the sampled quantity of a parameter value (the inverse of :meth:`value`)."""
+        if self.kind == 'rate':
+            return (1.0 - value) / step
+        if self.kind == 'relative':
+            return value * step / (1.0 - theta)
+        if self.kind == 'ratio':
+            return (1.0 - value) / (1.0 - theta)
+        if self.kind == 'bandwidth':
+            return float((value / (angle_variance * step)) ** (1.0 / 6.0))
+        return value
+
+
+def dimensions(space: Mapping[str, Range], step: float) -> tuple[Dimension, ...]:
+    """Return the sampled dimensions of a space at a median sample step ``step`` (s).
+
+    A ``relative`` λ or ``ratio`` θb comes after the θ it is sampled against.
+    """
+    caps = {'rate': MAX_ONE_MINUS_THETA / step, 'bandwidth': math.pi / step}
+    out = []
+    for name, spec in sorted(space.items(), key=lambda item: item[1].of is not None):
+        high = min(spec.high, caps.get(spec.kind, math.inf))
+        key = _KEYS.get(spec.kind, '{name}').format(name=name, of=spec.of)
+        out.append(Dimension(name, spec.kind, key, min(spec.low, high), high, spec.of))
+    return tuple(out)
+
+
+def parse_tune(text: str) -> tuple[str, ...]:
+    """``all`` or comma-separated parameter names; ValueError names an unknown one."""
+    names = ALL if text.strip() == 'all' else tuple(
+        n.strip() for n in text.split(',') if n.strip())
+    unknown = [n for n in names if n not in SIHD_SPACE]
+    if unknown or not names:
+        raise ValueError(f'--tune {text!r}: unknown parameter(s) {unknown}; choose from '
+                         f'{", ".join(SIHD_SPACE)} or all')
+    return tuple(dict.fromkeys(names))
+
+
+def with_values(base: CascadeParams, values: Mapping[str, float]) -> CascadeParams:
+    """Return ``base`` with some values set; θb follows θ unless set apart in ``base``."""
+    paper = base.to_paper()
+    for stage in ('1', '2'):
+        if (f'theta_{stage}b' not in values
+                and paper[f'theta_{stage}b'] == paper[f'theta_{stage}']):
+            del paper[f'theta_{stage}b']
+    paper.update(values)
+    return CascadeParams.paper(**paper)
