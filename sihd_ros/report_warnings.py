@@ -27,22 +27,38 @@ FEW_UPDATES = 'few_updates'
 NO_REFERENCE = 'no_reference'
 # The angle noise (the Kalman baseline's r) came from the encoder resolution.
 ANGLE_NOISE_FROM_RESOLUTION = 'angle_noise_from_resolution'
+# The tuner's verdicts (``sihd_ros.tune``).
+NOT_VALIDATED = 'not_validated'
+TUNED_NOT_BETTER = 'tuned_not_better'
+CHANGED_NOT_JUDGED = 'changed_not_judged'
+MAX_OVERSHOOT_UNUSED = 'max_overshoot_unused'
+ROUGHNESS_NOISE = 'roughness_noise'
+DIOP_REFERENCE = 'diop_reference'
+NO_INSIDE_SHARE = 'no_inside_share'
 
 
 @dataclass(frozen=True)
 class ReportWarning:
-    """One warning: a stable code and a sentence saying what and why."""
+    """One warning: a stable code, a sentence saying what and why, and where (if somewhere).
+
+    Attributes:
+        code: One of this module's constants.
+        message: What and why, for people.
+        where: What it concerns (a bag, a bag's joint), or None for the whole run.
+    """
 
     code: str
     message: str
+    where: Optional[str] = None
 
-    def as_dict(self) -> dict[str, str]:
-        """``{code, message}``, as ``report.json`` lists it."""
+    def as_dict(self) -> dict[str, Optional[str]]:
+        """``{code, message, where}``, as ``report.json`` lists it."""
         return asdict(self)
 
     def __str__(self) -> str:
-        """``code: message``."""
-        return f'{self.code}: {self.message}'
+        """``where: code: message`` (``code: message`` for the whole run)."""
+        return (f'{self.code}: {self.message}' if self.where is None
+                else f'{self.where}: {self.code}: {self.message}')
 
 
 def print_warnings(program: str, warnings: Iterable[ReportWarning],
@@ -55,5 +71,6 @@ def print_warnings(program: str, warnings: Iterable[ReportWarning],
 def markdown_lines(warnings: Iterable[ReportWarning], heading: str = '## Warnings'
                    ) -> list[str]:
     """Return a Markdown section listing the warnings under ``heading`` (or no lines)."""
-    items = [f'- **{w.code}**: {w.message}' for w in warnings]
+    items = [f'- **{w.code}**: ' + (f'{w.where}: ' if w.where else '') + w.message
+             for w in warnings]
     return [heading, '', *items, ''] if items else []

@@ -30,7 +30,7 @@ import math
 from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence, TYPE_CHECKING
 
-from sihd_ros.analysis.quantities import cell, json_number
+from sihd_ros.analysis.quantities import cell, json_number, QUANTITIES
 from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
 from sihd_ros.messages.names import GROUND_TRUTH
 from sihd_ros.tune.methods import ESTIMATOR_METHODS, LABELS
@@ -94,14 +94,21 @@ class Decision:
 
     Attributes:
         errors: Per method (``paper``, ``tuned``, ``kalman``), its relative
-            error on the held-out data (eq. 32: 1), or None without any.
+            error on the held-out data (eq. 32: 1) over :attr:`quantities`,
+            or None without any.
         steady_rmse: Per method and quantity, the pooled steady RMSE there.
         keep_tuned: Whether ``tuned.yaml`` carries the searched set (else eq. 32).
+        quantities: The quantities judged there: the objective's and every one
+            the tuned set changes (none without held-out data).
+        unjudged: Quantities the tuned set changes that the held-out
+            references do not hold (then it is not written).
     """
 
     errors: dict[str, Optional[float]]
     steady_rmse: dict[str, dict[str, float]]
     keep_tuned: bool
+    quantities: tuple[str, ...] = ()
+    unjudged: tuple[str, ...] = ()
 
     @property
     def judged(self) -> bool:
@@ -110,21 +117,28 @@ class Decision:
 
 
 def decide(held_out: Sequence[Recording], params: Mapping[str, Any],
-           quantities: Sequence[str]) -> Decision:
+           objective: Sequence[str], changed: Sequence[str] = ()) -> Decision:
     """Score every method on the held-out recordings and decide what to write.
 
-    Without held-out data (``--holdout 0`` and no ``--validate``) nothing is
-    judged and the searched set is kept, as the report says.
+    Every quantity of the ``objective`` and every one the tuned set
+    ``changed`` is judged: the tuned set is written only if it beats eq. 32 in
+    each. Without held-out data (``--holdout 0`` and no ``--validate``)
+    nothing is judged and the searched set is kept, as the report says.
     """
     if not held_out:
         return Decision(dict.fromkeys(params), {}, True)
+    wanted = [key for key in QUANTITIES if key in objective or key in changed]
+    quantities = tuple(key for key in wanted
+                       if all(key in r.reference.values for r in held_out))
+    unjudged = tuple(key for key in wanted if key not in quantities)
     steady = {method: evaluate(held_out, chosen).steady_rmse
               for method, chosen in params.items()}
     errors: dict[str, Optional[float]] = {
         method: relative_error(steady[method], steady['paper'], quantities)
         for method in params}
     tuned = errors['tuned']
-    return Decision(errors, steady, tuned is not None and tuned < 1.0)
+    return Decision(errors, steady, not unjudged and tuned is not None and tuned < 1.0,
+                    quantities, unjudged)
 
 
 @dataclass(frozen=True)

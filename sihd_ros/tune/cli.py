@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 import sys
 from typing import Any, Optional, Sequence
@@ -122,6 +123,7 @@ def options_of(args: argparse.Namespace, names: tuple[str, ...]) -> TuneOptions:
 def run(args: argparse.Namespace) -> Path:
     """Tune and write every output; returns the output directory."""
     from sihd_ros.output import atomic_output
+    from sihd_ros.progress import progress_bar
     from sihd_ros.settings import load_config
     from sihd_ros.tune.session import tune, write_outputs
 
@@ -133,8 +135,9 @@ def run(args: argparse.Namespace) -> Path:
     for name in unknown:
         print(f'sihd_tune: warning: {args.params}: {name} is not a sihd_node parameter '
               '(ignored)', file=sys.stderr)
+    _log_to_stderr()
     with atomic_output(args.out, args.force) as staging:
-        outcome = tune(options, config)
+        outcome = tune(options, config, progress_bar)
         write_outputs(outcome, staging, options.min_smoothing, not args.no_plots)
     _print_summary(outcome.report, args.out, not args.no_plots)
     out: Path = args.out
@@ -150,12 +153,31 @@ def _print_summary(report: dict[str, Any], out: Path, figures: bool) -> None:
                      f'{_whole(s.get(f"{k}_smoothing"))}' for k in QUANTITIES
                      if s.get(f'{k}_steady_rmse') is not None]
             print(f'  {method:7s} ' + '; '.join(cells))
-    for warning in report['warnings']:
-        print(f'sihd_tune: warning: {warning}', file=sys.stderr)
+    from sihd_ros.report_warnings import print_warnings, ReportWarning
+    print_warnings('sihd_tune', [ReportWarning(**w) for w in report['warnings']])
     estimator = report['estimator']
     print(f'tuned.yaml runs estimator: {estimator["written"]} ({estimator["reason"]})')
     listed = 'tuned.yaml, report.md, report.json' + (', figures/' if figures else '')
     print(f'wrote {out}/: {listed}')
+
+
+class _Prefixed(logging.Formatter):
+    """``sihd_tune: message``, ``sihd_tune: warning: message`` from WARNING up."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        """Prefix the message with the program and, from WARNING up, the level."""
+        level = '' if record.levelno < logging.WARNING else f'{record.levelname.lower()}: '
+        return f'sihd_tune: {level}{record.getMessage()}'
+
+
+def _log_to_stderr() -> None:
+    """Print what :func:`~sihd_ros.tune.session.tune` logs, on stderr (once)."""
+    log = logging.getLogger('sihd_ros.tune')
+    if not any(isinstance(h.formatter, _Prefixed) for h in log.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(_Prefixed())
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
 
 
 def _whole(value: Optional[float]) -> str:

@@ -24,17 +24,21 @@ from sihd_ros.settings import EstimatorConfig
 from sihd_ros.tune.choices import DIOP_SPAN, HOLDOUT_SHARE
 from sihd_ros.tune.rules import Curves, Reference, ReferenceValues, reference_rules
 
-__all__ = ['build_reference', 'DIOP_DEGREE', 'reference_values']
+__all__ = ['build_reference', 'DIOP_DEGREE', 'quantity_sources', 'reference_values',
+           'SOURCES']
 
 
+#: Per reference kind, the quantities taken from another one: a drive's velocity has
+#: no acceleration beside it, the smoother's (fit to the angles) stands in.
+SOURCES = {'measured': {'acceleration': 'smoother'}}
 #: Diop et al. reference: the replay's degree (the paper's; the span: ``DIOP_SPAN``).
 DIOP_DEGREE = diop_settings.DIOP_DEGREE
 
 
 def reference_values(kind: str, states: JointStates, truth: Optional[GroundTruth],
-                      angles: np.ndarray, seconds: np.ndarray, steps: np.ndarray,
-                      reset: np.ndarray, config: EstimatorConfig, diop_span: float
-                      ) -> ReferenceValues:
+                     angles: np.ndarray, seconds: np.ndarray, steps: np.ndarray,
+                     reset: np.ndarray, config: EstimatorConfig, diop_span: float
+                     ) -> ReferenceValues:
     """Rows, values, own standard error (where known) and motion curve of the reference.
 
     The smoother takes the samples as the estimators do (angles, steps,
@@ -65,8 +69,12 @@ def reference_values(kind: str, states: JointStates, truth: Optional[GroundTruth
             'acceleration': _between(seconds, fit().acceleration_std)}, smoothed)
     if kind == 'measured':
         assert states.motor_velocities is not None  # choose_reference made sure
-        return ReferenceValues(rows, {'velocity': states.motor_velocities / config.gear_ratio}, {},
-                       smoothed)
+        # A drive measures velocity only: the acceleration is judged against the
+        # smoother's, fit to the same angles (README, Tuning: "writes only what it judged").
+        return ReferenceValues(rows, {'velocity': states.motor_velocities / config.gear_ratio,
+                                      'acceleration': smoothed()['acceleration']},
+                               {'acceleration': _between(seconds, fit().acceleration_std)},
+                               smoothed)
     sampling = Sampling.of(states.stamps_ns, config.sample_period)  # zero stamps: row times
     window = diop_window(diop_span, sampling.median, DIOP_DEGREE)
     advancing = None if sampling.uniform else advancing_clock(seconds)[1]
@@ -74,8 +82,14 @@ def reference_values(kind: str, states: JointStates, truth: Optional[GroundTruth
         rows = np.flatnonzero(advancing)
     centred = fit_diop(seconds, fill_gaps(angles), sampling.median, window, DIOP_DEGREE,
                        'center', advancing).rows(rows)
-    return ReferenceValues(rows, {'velocity': centred.velocity, 'acceleration': centred.acceleration},
-                   {}, lambda: {key: value[rows] for key, value in smoothed().items()})
+    return ReferenceValues(rows, {'velocity': centred.velocity,
+                                  'acceleration': centred.acceleration},
+                           {}, lambda: {key: value[rows] for key, value in smoothed().items()})
+
+
+def quantity_sources(kind: str) -> dict[str, str]:
+    """What each quantity of a reference of ``kind`` is (``measured``: the smoother's acceleration)."""
+    return {key: SOURCES.get(kind, {}).get(key, kind) for key in QUANTITIES}
 
 
 def _between(seconds: np.ndarray, values: np.ndarray) -> np.ndarray:

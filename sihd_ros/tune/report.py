@@ -13,10 +13,14 @@ from sihd_ros.analysis.transients import BAND, HORIZON
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
-from sihd_ros.report_warnings import markdown_lines, ReportWarning
+from sihd_ros.report_warnings import (CHANGED_NOT_JUDGED, DEGENERATE_PROJECTOR, DIOP_REFERENCE,
+                                      LAG_UNDEFINED, markdown_lines, NO_INSIDE_SHARE,
+                                      NOT_VALIDATED, ReportWarning, ROUGHNESS_NOISE,
+                                      TUNED_NOT_BETTER)
 from sihd_ros.settings import EstimatorConfig, KALMAN_NAMES, SAME_THETA
 from sihd_ros.tune.choose import DEFAULT_CHOICE, Decision, EstimatorChoice
 from sihd_ros.tune.compare import BagResult
+from sihd_ros.tune.judgement import Judgement, QuantityTreatment
 from sihd_ros.tune.methods import LABELS
 from sihd_ros.tune.objectives import Summary
 from sihd_ros.tune.points import Point
@@ -24,42 +28,59 @@ from sihd_ros.tune.rules import MIN_REST
 from sihd_ros.tune.usability import scored_names
 import yaml
 
-def warnings_of(results: Sequence[BagResult], decision: Decision) -> list[str]:
-    """Figures that mean nothing or sets that misbehave, in words."""
+def warnings_of(results: Sequence[BagResult], decision: Decision) -> list[ReportWarning]:
+    """Figures that mean nothing or sets that misbehave, with their codes."""
     out = []
     if not decision.judged:
-        out.append('not_validated: no held-out rows (--holdout 0) and no --validate bag: the '
-                   'tuned set was judged only on the data that chose it')
+        out.append(ReportWarning(NOT_VALIDATED, 'no held-out rows (--holdout 0) and no '
+                                 '--validate bag: the tuned set was judged only on the data '
+                                 'that chose it'))
+    elif decision.unjudged:
+        out.append(ReportWarning(CHANGED_NOT_JUDGED, (
+            f'the tuned set changes {", ".join(decision.unjudged)}, which the held-out '
+            'references do not hold: tuned.yaml keeps eq. 32')))
     elif not decision.keep_tuned:
-        out.append(f'tuned_not_better: the searched set does not beat eq. 32 on the held-out '
-                   f'data (error {decision.errors["tuned"]:.3g}× eq. 32\'s): tuned.yaml keeps '
-                   'eq. 32; tune on a recording more like the one the node will see')
+        out.append(ReportWarning(TUNED_NOT_BETTER, (
+            f'the searched set does not beat eq. 32 on the held-out data in every judged '
+            f'quantity ({", ".join(decision.quantities)}; error '
+            f'{decision.errors["tuned"]:.3g}× eq. 32\'s): tuned.yaml keeps eq. 32; tune on a '
+            'recording more like the one the node will see')))
     for result in results:
-        bag = (result.recording.bag if result.role != 'held out'
-               else f'{result.recording.bag} (held out)')
-        reference = result.recording.reference
-        if reference.noise_kind == 'roughness':
-            out.append(f'{bag}: some joint has less than {MIN_REST:g} s of settled rest: '
-                       'noise is the high-frequency roughness, not a σ at rest')
-        if reference.kind == 'diop' and result.role != 'held out':
-            out.append(f'{bag}: Diop reference: it smooths over its window, so steps are not '
-                       'found and fast motion is biased')
-        for name, methods in result.joints.items():
-            for method, entry in methods.items():
-                shares = entry.get('inside_share')
-                known = [s for s in shares or () if s is not None]
-                if shares and not known:
-                    out.append(f'{bag}: {name}: no inside-domain share for {LABELS[method]}: '
-                               'the estimator never stepped (no accepted sample beyond the '
-                               'initialising ones)')
-                elif known and min(known) < MIN_INSIDE_SHARE:
-                    out.append(f'{bag}: {name}: {LABELS[method]} is inside the first '
-                               f'projector domain for {min(known):.1%} of steps (< '
-                               f'{MIN_INSIDE_SHARE:.0%}): degenerate_projector, frozen estimate')
-                for key, figures in entry.items():
-                    if key in QUANTITIES and figures['lag_s'] is None:
-                        out.append(f'{bag}: {name}: no {key} lag for {LABELS[method]} '
-                                   f'({figures["lag_caveat"] or "not a finite number"})')
+        out += _bag_warnings(result)
+    return out
+
+
+def _bag_warnings(result: BagResult) -> list[ReportWarning]:
+    bag = (str(result.recording.bag) if result.role != 'held out'
+           else f'{result.recording.bag} (held out)')
+    reference = result.recording.reference
+    out = []
+    if reference.noise_kind == 'roughness':
+        out.append(ReportWarning(ROUGHNESS_NOISE, f'some joint has less than {MIN_REST:g} s of '
+                                 'settled rest: noise is the high-frequency roughness, not a '
+                                 'σ at rest', bag))
+    if reference.kind == 'diop' and result.role != 'held out':
+        out.append(ReportWarning(DIOP_REFERENCE, 'Diop reference: it smooths over its window, '
+                                 'so steps are not found and fast motion is biased', bag))
+    for name, methods in result.joints.items():
+        where = f'{bag}: {name}'
+        for method, entry in methods.items():
+            shares = entry.get('inside_share')
+            known = [s for s in shares or () if s is not None]
+            if shares and not known:
+                out.append(ReportWarning(NO_INSIDE_SHARE, (
+                    f'no inside-domain share for {LABELS[method]}: the estimator never '
+                    'stepped (no accepted sample beyond the initialising ones)'), where))
+            elif known and min(known) < MIN_INSIDE_SHARE:
+                out.append(ReportWarning(DEGENERATE_PROJECTOR, (
+                    f'{LABELS[method]} is inside the first projector domain for '
+                    f'{min(known):.1%} of steps (< {MIN_INSIDE_SHARE:.0%}): frozen estimate'),
+                    where))
+            for key, figures in entry.items():
+                if key in QUANTITIES and figures['lag_s'] is None:
+                    out.append(ReportWarning(LAG_UNDEFINED, (
+                        f'no {key} lag for {LABELS[method]} '
+                        f'({figures["lag_caveat"] or "not a finite number"})'), where))
     return out
 
 
@@ -71,9 +92,9 @@ def _front(points: Sequence[Point]) -> list[dict[str, Any]]:
 
 def build_report(setup: dict[str, Any], params: dict[str, Any], chosen: dict[str, Point],
                  fronts: dict[str, list[Point]], trials: dict[str, int],
-                 results: Sequence[BagResult], warnings: list[str], paper: Summary,
-                 decision: Decision, choice: EstimatorChoice = DEFAULT_CHOICE
-                 ) -> dict[str, Any]:
+                 results: Sequence[BagResult], warnings: Sequence[ReportWarning],
+                 paper: Summary, decision: Decision, choice: EstimatorChoice,
+                 judgement: Judgement) -> dict[str, Any]:
     """Build the whole ``report.json`` document (``paper``: eq. 32 pooled over the tuning bags)."""
     bags = []
     for result in results:
@@ -104,6 +125,7 @@ def build_report(setup: dict[str, Any], params: dict[str, Any], chosen: dict[str
         'decision': {
             'written': 'tuned' if decision.keep_tuned else 'paper',
             'judged': decision.judged,
+            'judged_quantities': list(decision.quantities),
             'held_out_error': {m: json_number(v) for m, v in decision.errors.items()},
             'held_out_steady_rmse': {m: {k: json_number(v) for k, v in s.items()}
                                      for m, s in decision.steady_rmse.items()},
@@ -111,8 +133,9 @@ def build_report(setup: dict[str, Any], params: dict[str, Any], chosen: dict[str
         'chosen': {m: _front([p])[0] for m, p in chosen.items()},
         'paper_pooled': {k: json_number(v) for k, v in paper.as_dict().items()},
         'pareto_front': {m: _front(points) for m, points in fronts.items()},
+        'judgement': judgement.as_json(),
         'bags': bags,
-        'warnings': warnings,
+        'warnings': [w.as_dict() for w in warnings],
     }
 
 
@@ -122,16 +145,18 @@ def _held_out_lines(report: dict[str, Any]) -> list[str]:
     if not decision['judged']:
         return ['## Held-out check', '', 'None: no held-out rows (--holdout 0) and no '
                 '--validate bag; tuned.yaml carries the searched set unjudged.', '']
+    judged = decision['judged_quantities']
     lines = ['## Held-out check', '',
              f'On the {report["holdout"]:.0%} of each tuning bag held out of the search'
              + (' and the --validate bags' if report['validation_bags'] else '')
-             + ' (steady RMSE pooled over joints; error: the worst quantity relative to eq. 32):',
+             + ' (steady RMSE pooled over joints; error: the worst quantity relative to eq. 32,'
+             ' over every quantity the objective scores or the tuned set changes):',
              '', '| method | ' + ' | '.join(f'{k[0]} steady RMSE ({UNITS[k]})'
-                                            for k in report['quantities'])
-             + ' | error vs eq. 32 |', '|---|' + '---|' * (len(report['quantities']) + 1)]
+                                            for k in judged)
+             + ' | error vs eq. 32 |', '|---|' + '---|' * (len(judged) + 1)]
     for method, steady in decision['held_out_steady_rmse'].items():
         lines.append(f'| {LABELS[method]} | '
-                     + ' | '.join(cell(steady.get(k), 3) for k in report['quantities'])
+                     + ' | '.join(cell(steady.get(k), 3) for k in judged)
                      + f' | {cell(decision["held_out_error"][method], 3)} |')
     verdict = ('tuned.yaml carries the tuned set: it beats eq. 32 there.'
                if decision['written'] == 'tuned' else
@@ -210,8 +235,8 @@ def markdown(report: dict[str, Any]) -> str:
              f'{report["error_margin"]:.0%} of the least error, with smoothing ratio '
              f'normalised to 1 kHz ≥ {report["min_smoothing"]:g} and inside share ≥ '
              f'{report["min_inside_share"]:g}. {report["date"]}.', '']
-    if report['warnings']:
-        lines += ['## Warnings', ''] + [f'- {w}' for w in report['warnings']] + ['']
+    lines += markdown_lines([ReportWarning(**w) for w in report['warnings']])
+    lines += ['## What was judged', '', *(f'- {line}' for line in _judgement_lines(report)), '']
     lines += _held_out_lines(report)
     lines += ['## Parameters', '', '| name | eq. 32 | tuned |', '|---|---|---|']
     paper, tuned = report['parameters']['paper'], report['parameters']['tuned']
@@ -247,6 +272,7 @@ def tuned_yaml(config: EstimatorConfig, tuned: CascadeParams, kalman: KalmanPara
                      f'{UNITS[key]} (eq. 32: {cell(paper[f"{key}_steady_rmse"])}), smoothing '
                      f'ratio {cell(chosen[f"{key}_smoothing"])} (eq. 32: '
                      f'{cell(paper[f"{key}_smoothing"])})')
+    lines += [f'# {line}' for line in _judgement_lines(report)]
     decision = report['decision']
     if decision['judged']:
         lines.append(f'# Held out of the search: tuned {cell(decision["held_out_error"]["tuned"])}'
@@ -268,6 +294,16 @@ def tuned_yaml(config: EstimatorConfig, tuned: CascadeParams, kalman: KalmanPara
               'sihd_replay BAG --params tuned.yaml.',
               _yaml({'/**': {'ros__parameters': node}}), '']
     return '\n'.join(lines)
+
+
+def _judgement_lines(report: dict[str, Any]) -> list[str]:
+    """Per quantity tuned, judged or left as it was, and the names written or kept."""
+    judgement = report['judgement']
+    treatments = [QuantityTreatment(**q) for q in judgement['quantities']]
+    return Judgement(tuple(treatments), tuple(judgement['searched_parameters']),
+                     tuple(judgement['kept_parameters']),
+                     tuple(judgement['changed_parameters']),
+                     tuple(judgement['judged_quantities'])).lines()
 
 
 def _yaml(document: dict[str, Any]) -> str:

@@ -96,7 +96,8 @@ class Reference:
     Attributes:
         kind: ``truth``, ``measured``, ``smoother`` or ``diop``.
         rows: (R,) recording rows that have a reference value.
-        values: Reference velocity and, unless ``measured``, acceleration, (R, J) each.
+        values: Reference velocity and acceleration, (R, J) each (``measured``: the
+            drive's velocity, the smoother's acceleration).
         scored: (R, J) bool, rows of each joint in the error (after the
             start-up transient, finite reference).
         steady: (R, J) bool, ``scored`` without the step windows.

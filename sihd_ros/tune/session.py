@@ -7,34 +7,53 @@ writing its files (:func:`write_outputs`); other tools call it the same way.
 from __future__ import annotations
 
 import dataclasses
+from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import datetime, timezone
 import json
+import logging
 from pathlib import Path
-import sys
 import tempfile
-from typing import Any, Optional, Sequence
+from typing import Any, Callable, ContextManager, Iterator, Optional, Sequence
 
 import numpy as np
 
+from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.bags.reader import BagError
+from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
-from sihd_ros.progress import progress_bar
-from sihd_ros.report_warnings import print_warnings
+from sihd_ros.report_warnings import MAX_OVERSHOOT_UNUSED, ReportWarning
 from sihd_ros.settings import EstimatorConfig
 from sihd_ros.tune.choices import OBJECTIVES, TuneOptions
 from sihd_ros.tune.choose import choose_estimator, choose_set, decide, Decision, EstimatorChoice
 from sihd_ros.tune.compare import BagResult, compare
+from sihd_ros.tune.judgement import Judgement
 from sihd_ros.tune.objectives import angle_variance, evaluate, Summary
 from sihd_ros.tune.points import best_smoothing, pareto_front, Point, points
 from sihd_ros.tune.recording import part, prepare, Recording
+from sihd_ros.tune.reference import quantity_sources
 from sihd_ros.tune.report import build_report, markdown, tuned_yaml, warnings_of
+from sihd_ros.tune.space import changed_names, KALMAN_SPACE, moved_by, searchable
 from sihd_ros.tune.storage import StorageSpec
 from sihd_ros.tune.trial import Task
 from sihd_ros.tune.workers import run_workers
 from sihd_ros.tune.usability import require_scorable
 
-__all__ = ['Outcome', 'read_recordings', 'tune', 'write_outputs']
+__all__ = ['no_progress', 'Outcome', 'ProgressFactory', 'read_recordings', 'tune',
+           'write_outputs']
+
+#: Progress of a stage: ``(description, total or None, unit)`` gives a context
+#: manager yielding ``advance(n)`` (:func:`sihd_ros.progress.progress_bar`'s form).
+ProgressFactory = Callable[[str, Optional[int], str], ContextManager[Callable[[int], None]]]
+LOG = logging.getLogger(__name__)
+LOG.addHandler(logging.NullHandler())  # a library: nothing on stderr unless the caller says
+
+
+@contextmanager
+def no_progress(description: str, total: Optional[int] = None, unit: str = 'it'
+                ) -> Iterator[Callable[[int], None]]:
+    """Report no progress (the default of :func:`tune`)."""
+    yield lambda n: None
 
 #: Kalman trials per SIHD-2 trial (one parameter to search, against eight), and the least.
 KALMAN_SHARE = 0.25
@@ -56,6 +75,8 @@ class Outcome:
         paper_point: Eq. 32 as a point of the SIHD-2 search (for the figure).
         results: Per bag and role, the three methods compared.
         choice: The estimator ``tuned.yaml`` runs, and why.
+        judgement: Per quantity tuned, judged or left as it was; per name
+            searched, kept or changed (:mod:`sihd_ros.tune.judgement`).
     """
 
     config: EstimatorConfig
@@ -68,12 +89,41 @@ class Outcome:
     paper_point: Point
     results: list[BagResult]
     choice: EstimatorChoice
+    judgement: Judgement
+
+    @property
+    def judged_quantities(self) -> tuple[str, ...]:
+        """The quantities the held-out check judged (none: nothing was held out)."""
+        return self.judgement.judged_quantities
+
+    @property
+    def changed_parameters(self) -> tuple[str, ...]:
+        """The SIHD-2 names whose written value differs from the base set's."""
+        return self.judgement.changed_parameters
+
+    @property
+    def changed_quantities(self) -> tuple[str, ...]:
+        """The quantities the written set (the estimator ``tuned.yaml`` runs) changes."""
+        return self.judgement.changed_quantities
+
+    @property
+    def judged_every_change(self) -> bool:
+        """Whether every quantity the written set changes was judged on held-out data.
+
+        A live auto-tuner switches only to a set for which this holds.
+        """
+        return self.judgement.judged_every_change
 
 
-def read_recordings(options: TuneOptions, config: EstimatorConfig
+def read_recordings(options: TuneOptions, config: EstimatorConfig,
+                    progress: ProgressFactory = no_progress
                     ) -> tuple[list[Recording], list[Recording]]:
-    """Decode the tuning and the validation bags; BagError names a bag nothing can use."""
-    with progress_bar('reading', unit='msg') as advance:
+    """Decode the tuning and the validation bags; BagError names a bag nothing can use.
+
+    What reading found (warnings, what ``--joints auto`` chose) goes to the
+    ``sihd_ros.tune`` logger, before any search.
+    """
+    with progress('reading', None, 'msg') as advance:
         tuning = [prepare(b, options.topic, config, options.reference, advance, options.joints,
                           options.diop_span, options.holdout) for b in options.bags]
         checking = [prepare(b, options.topic, config, options.reference, advance,
@@ -82,7 +132,12 @@ def read_recordings(options: TuneOptions, config: EstimatorConfig
     for recording in tuning + checking:
         require_scorable(recording.bag, recording.usability)
     for recording in tuning + checking:
-        print_warnings('sihd_tune', recording.usability.warnings)
+        for warning in recording.read_warnings:
+            LOG.warning('%s: %s', recording.bag, warning)
+        for note in recording.notes:
+            LOG.info('%s', note)
+        for warning in recording.usability.warnings:
+            LOG.warning('%s', warning)
     return tuning, checking
 
 
@@ -109,8 +164,8 @@ def _quantities(objective: Optional[str], recordings: Sequence[Recording]) -> tu
     return wanted
 
 
-def _search(options: TuneOptions, tasks: Sequence[Task], setup: dict[str, Any]
-            ) -> dict[str, list[Point]]:
+def _search(options: TuneOptions, tasks: Sequence[Task], setup: dict[str, Any],
+            progress: ProgressFactory) -> dict[str, list[Point]]:
     """Run both studies; returns every finished trial per method."""
     trials = {'sihd2': options.trials,
               'kalman': max(KALMAN_TRIALS, round(KALMAN_SHARE * options.trials))}
@@ -120,7 +175,7 @@ def _search(options: TuneOptions, tasks: Sequence[Task], setup: dict[str, Any]
         journal = (Path(scratch) / 'journal.log'
                    if options.storage is None and options.jobs > 1 else None)
         spec = StorageSpec(url=options.storage, journal=journal)
-        with progress_bar('trials', total=sum(trials.values()), unit='trial') as advance:
+        with progress('trials', sum(trials.values()), 'trial') as advance:
             studies = run_workers(jobs, spec, options.jobs, setup, options.seed,
                                          advance)
         return {m: points(s) for m, s in zip(('sihd2', 'kalman'), studies)}
@@ -147,13 +202,13 @@ def _choose(options: TuneOptions, every: dict[str, list[Point]],
     return chosen
 
 
-def _report_setup(options: TuneOptions, kinds: Sequence[str], quantities: Sequence[str]
-                  ) -> dict[str, Any]:
+def _report_setup(options: TuneOptions, kinds: Sequence[str], quantities: Sequence[str],
+                  names: Sequence[str]) -> dict[str, Any]:
     return {
         'tuning_bags': [str(b) for b in options.bags],
         'validation_bags': [str(b) for b in options.validate],
         'reference': '/'.join(kinds), 'objective': options.objective or '+'.join(quantities),
-        'quantities': list(quantities), 'tuned_names': list(options.names),
+        'quantities': list(quantities), 'tuned_names': list(names),
         'min_smoothing': options.min_smoothing, 'min_inside_share': MIN_INSIDE_SHARE,
         'error_margin': options.error_margin, 'holdout': options.holdout,
         'max_overshoot': options.max_overshoot, 'study': options.study, 'seed': options.seed,
@@ -163,59 +218,85 @@ def _report_setup(options: TuneOptions, kinds: Sequence[str], quantities: Sequen
 
 
 def _flags(options: TuneOptions, results: Sequence[BagResult], decision: Decision,
-           searched: Sequence[Recording]) -> list[str]:
+           searched: Sequence[Recording]) -> list[ReportWarning]:
     flagged = warnings_of(results, decision)
     if options.max_overshoot is not None and not any(r.reference.step_rows.size
                                                      for r in searched):
-        flagged.insert(0, 'max_overshoot_unused: the reference has no step, so '
-                       '--max-overshoot constrained nothing')
+        flagged.insert(0, ReportWarning(MAX_OVERSHOOT_UNUSED, 'the reference has no step, so '
+                                        '--max-overshoot constrained nothing'))
     return flagged
 
 
-def tune(options: TuneOptions, config: EstimatorConfig) -> Outcome:
-    """Tune SIHD-2 and the Kalman baseline on the options' bags; nothing is written.
+def tune(options: TuneOptions, config: EstimatorConfig,
+         progress: ProgressFactory = no_progress) -> Outcome:
+    """Tune SIHD-2 and the Kalman baseline on the options' bags; nothing is written or printed.
+
+    Progress goes to ``progress`` (``sihd_tune`` passes a terminal bar), what
+    the user should know to the ``sihd_ros.tune`` logger, the results into the
+    :class:`Outcome`.
 
     Raises:
         BagError: A bag cannot be read or scored (named).
-        ValueError: No feasible set, or a study made for another setup.
+        ValueError: No feasible set, nothing to search, or a study made for another setup.
     """
-    tuning, checking = read_recordings(options, config)
+    tuning, checking = read_recordings(options, config, progress)
     config = _same_joints(config, tuning + checking)
     kinds = sorted({r.reference.kind for r in tuning + checking})
-    print(f'sihd_tune: reference {"/".join(kinds)}'
-          + (' (auto)' if options.reference == 'auto' else ''), file=sys.stderr)
+    LOG.info('reference %s%s', '/'.join(kinds), ' (auto)' if options.reference == 'auto' else '')
     quantities = _quantities(options.objective, tuning + checking)
+    names = searchable(options.names, quantities)
+    if not names:
+        raise ValueError(f'--tune {",".join(options.names)}: each moves only '
+                         f'{", ".join(moved_by(options.names))}, which the objective '
+                         f'({", ".join(quantities)}) does not score; nothing to search')
     searched = [part(r, held_out=False) for r in tuning]
     held = [part(r, held_out=True) for r in tuning] if options.holdout > 0 else []
     paper = evaluate(searched, config.params)
     variance = angle_variance(tuning)
     step = float(np.median([r.sample_step for r in tuning]))
-    tasks = [Task(tuple(searched), method, options.names, config.params, variance,
-                         quantities, paper.steady_rmse, options.min_smoothing, step,
-                         options.max_overshoot if method == 'sihd2' else None)
+    tasks = [Task(tuple(searched), method, names, config.params, variance,
+                  quantities, paper.steady_rmse, options.min_smoothing, step,
+                  options.max_overshoot if method == 'sihd2' else None)
              for method in ('sihd2', 'kalman')]
     setup = {'bags': [str(b.resolve()) for b in options.bags], 'reference': kinds,
-             'quantities': list(quantities), 'tuned': list(options.names),
+             'quantities': list(quantities), 'tuned': list(names),
              'min_smoothing': options.min_smoothing, 'joints': list(config.joint_names),
              'holdout': options.holdout, 'max_overshoot': options.max_overshoot}
-    every = _search(options, tasks, setup)
+    every = _search(options, tasks, setup, progress)
     chosen = _choose(options, every, quantities)
-    params = {'paper': config.params, 'tuned': tasks[0].params(chosen['sihd2'].values),
+    tuned = tasks[0].params(chosen['sihd2'].values)
+    assert isinstance(tuned, CascadeParams)  # the SIHD-2 task's
+    params = {'paper': config.params, 'tuned': tuned,
               'kalman': tasks[1].params(chosen['kalman'].values)}
-    decision = decide(held + checking, params, quantities)
+    decision = decide(held + checking, params, quantities,
+                      moved_by(changed_names(config.params, tuned)))
     results = [compare(r, 'tuning', params) for r in searched]
     results += [compare(r, 'held out', params) for r in held]
     results += [compare(r, 'validation', params) for r in checking]
-    fronts = {m: pareto_front(p) for m, p in every.items()}
     choice = choose_estimator(options.estimator, results, quantities, options.min_smoothing,
                               decision.keep_tuned)
-    report = build_report(_report_setup(options, kinds, quantities), params, chosen, fronts,
+    written = tuned if decision.keep_tuned else config.params
+    judgement = _judgement(options, quantities, names, config.params, written, choice,
+                           decision, tuning + checking)
+    fronts = {m: pareto_front(p) for m, p in every.items()}
+    report = build_report(_report_setup(options, kinds, quantities, names), params, chosen, fronts,
                           {m: len(p) for m, p in every.items()}, results,
                           _flags(options, results, decision, searched), paper, decision,
-                          choice)
-    return Outcome(config, params, params['tuned'] if decision.keep_tuned else config.params,
-                   report, every, fronts, chosen, _paper_point(tasks[0], paper), results,
-                   choice)
+                          choice, judgement)
+    return Outcome(config, params, written, report, every, fronts, chosen,
+                   _paper_point(tasks[0], paper), results, choice, judgement)
+
+
+def _judgement(options: TuneOptions, quantities: tuple[str, ...], names: tuple[str, ...],
+               base: CascadeParams, written: CascadeParams, choice: EstimatorChoice,
+               decision: Decision, recordings: Sequence[Recording]) -> Judgement:
+    """What the written set changes (the node's estimator's), and what judged it."""
+    changed = changed_names(base, written)
+    moved = moved_by(KALMAN_SPACE if choice.estimator == 'kalman' else changed)
+    sources = {key: '/'.join(sorted({quantity_sources(r.reference.kind)[key]
+                                     for r in recordings})) for key in QUANTITIES}
+    return Judgement.of(quantities, moved, decision.quantities, sources, names,
+                        tuple(n for n in options.names if n not in names), changed)
 
 
 def _paper_point(task: Task, paper: Summary) -> Point:

@@ -9,13 +9,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Mapping, Optional
+from typing import Iterable, Mapping, Optional, Sequence
 
+from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.tune.choices import ALL
 
-__all__ = ['Dimension', 'dimensions', 'HAND_POINTS', 'KALMAN_SPACE', 'MAX_ONE_MINUS_THETA',
-           'parse_tune', 'Range', 'SIHD_SPACE', 'with_values']
+__all__ = ['changed_names', 'Dimension', 'dimensions', 'HAND_POINTS', 'KALMAN_SPACE',
+           'MAX_ONE_MINUS_THETA', 'moved_by', 'MOVES', 'parse_tune', 'Range', 'searchable',
+           'SIHD_SPACE', 'STAGE_2', 'with_values']
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,8 @@ class Range:
 #:   acts; the same figure at every rate.
 #: * λ2, λ4 absolute: they act as continuous-time gains (λ2 optima ≈ 1e3 at
 #:   every rate).
+#: The names of differentiator 2 (the acceleration stage).
+STAGE_2 = ('lambda_3', 'lambda_4', 'theta_2', 'theta_2b')
 SIHD_SPACE = {
     'alpha': Range('linear', 0.5, 0.999),
     'mu': Range('log', 0.1, 10.0),
@@ -70,6 +74,11 @@ SIHD_SPACE = {
 }
 
 
+#: The quantities each tunable name moves: stage 2 takes stage 1's velocity, so
+#: a stage-1 name (and α, μ, shared by both stages) moves both, a stage-2 name
+#: the acceleration only (the Kalman filter's q moves both).
+MOVES = {name: ('acceleration',) if name in STAGE_2 else ('velocity', 'acceleration')
+         for name in (*SIHD_SPACE, 'jerk_density')}
 #: The Kalman baseline's jerk density q (rad²/s⁵) through its bandwidth
 #: ω = (q / (r·h))^(1/6) rad/s (the angle noise density r·h), log-uniform, at
 #: most π/h; r is estimated from the data. The optima fall at 19–37 rad/s.
@@ -176,3 +185,25 @@ def with_values(base: CascadeParams, values: Mapping[str, float]) -> CascadePara
             del paper[f'theta_{stage}b']
     paper.update(values)
     return CascadeParams.paper(**paper)
+
+
+def moved_by(names: Iterable[str]) -> tuple[str, ...]:
+    """Return the quantities (in :data:`QUANTITIES` order) some of ``names`` move."""
+    moved = {quantity for name in names for quantity in MOVES[name]}
+    return tuple(key for key in QUANTITIES if key in moved)
+
+
+def searchable(names: Sequence[str], quantities: Sequence[str]) -> tuple[str, ...]:
+    """Return the ``names`` that move a scored quantity (the others keep their base values).
+
+    A name that moves only quantities the search does not score would be
+    written unjudged (stage 2 tuned on velocity alone flattened the
+    acceleration: issue #26).
+    """
+    return tuple(name for name in names if set(MOVES[name]) & set(quantities))
+
+
+def changed_names(base: CascadeParams, written: CascadeParams) -> tuple[str, ...]:
+    """Return the paper's names whose values differ between two sets, in the paper's order."""
+    before, after = base.to_paper(), written.to_paper()
+    return tuple(name for name in after if after[name] != before[name])
