@@ -157,7 +157,7 @@ class EstimatorChoice:
     compared_on: Optional[str] = None
     errors: dict[str, float] = field(default_factory=dict)
 
-    def as_dict(self) -> dict[str, Any]:
+    def as_json(self) -> dict[str, Any]:
         """JSON form, for report.json."""
         return {'written': self.estimator, 'reason': self.reason,
                 'compared_on': self.compared_on,

@@ -6,12 +6,15 @@ import argparse
 import logging
 from pathlib import Path
 import sys
-from typing import Any, Optional, Sequence
+from typing import Optional, Sequence, TYPE_CHECKING
 
 # Light imports only: ``--help`` and the argument checks load no numpy, numba or rosbags.
 from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.options import add_joint_options, add_topic_option, setting_overrides
 from sihd_ros.tune.choices import ALL, OBJECTIVES, REFERENCES, TuneOptions
+
+if TYPE_CHECKING:  # numpy and more: imported when tuning
+    from sihd_ros.tune.report import TuneReport
 
 #: ``--estimator``: the node's ``estimator`` values (``sihd_ros.settings.ESTIMATORS``,
 #: spelled out so that parsing imports no numpy; a test checks they agree), or ``best``.
@@ -144,19 +147,21 @@ def run(args: argparse.Namespace) -> Path:
     return out
 
 
-def _print_summary(report: dict[str, Any], out: Path, figures: bool) -> None:
+def _print_summary(report: TuneReport, out: Path, figures: bool) -> None:
     """Print each bag's steady errors and smoothing ratios of the three methods."""
-    for bag in report['bags']:
-        print(f'{bag["bag"]} ({bag["role"]}, {bag["reference"]}):')
-        for method, s in bag['summary'].items():
+    from sihd_ros.report_warnings import print_warnings
+    for bag in report.bags:
+        print(f'{bag.bag} ({bag.role}, {bag.reference}):')
+        for method, s in bag.summary.items():
             cells = [f'{k[0]} steady RMSE {s[f"{k}_steady_rmse"]:.3g} smoothing '
                      f'{_whole(s.get(f"{k}_smoothing"))}' for k in QUANTITIES
                      if s.get(f'{k}_steady_rmse') is not None]
             print(f'  {method:7s} ' + '; '.join(cells))
-    from sihd_ros.report_warnings import print_warnings, ReportWarning
-    print_warnings('sihd_tune', [ReportWarning(**w) for w in report['warnings']])
-    estimator = report['estimator']
-    print(f'tuned.yaml runs estimator: {estimator["written"]} ({estimator["reason"]})')
+    print_warnings('sihd_tune', report.warnings)
+    print(f'tuned.yaml runs estimator: {report.estimator.estimator} '
+          f'({report.estimator.reason})')
+    for line in report.judgement.lines():
+        print(f'judged: {line}')
     listed = 'tuned.yaml, report.md, report.json' + (', figures/' if figures else '')
     print(f'wrote {out}/: {listed}')
 

@@ -2,18 +2,66 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Optional
+from dataclasses import asdict, dataclass
+from typing import Any, Mapping, Optional
 
 import numpy as np
 
 from sihd_ros.analysis.quantities import json_number
 from sihd_ros.estimation import Estimate
-from sihd_ros.tune.objectives import (joint_lags, run_method, score, step_transients, summarise,
-                                      Summary)
+from sihd_ros.tune.objectives import (joint_lags, Params, run_method, score, step_transients,
+                                      summarise, Summary)
 from sihd_ros.tune.recording import Recording
 
-__all__ = ['BagResult', 'compare']
+__all__ = ['BagResult', 'compare', 'JointFigures', 'QuantityFigures', 'StepFigures']
+
+
+@dataclass(frozen=True)
+class QuantityFigures:
+    """One method's figures for one joint and quantity (None: no figure).
+
+    Attributes:
+        rmse, steady_rmse: Against the reference, with and without the step windows.
+        lag_s: Lag behind the reference (s); ``lag_caveat`` says why there is none.
+        noise: σ at rest or roughness (:mod:`sihd_ros.tune.noise`).
+        smoothing: Backward difference's noise over the method's.
+        normalised_smoothing: The same normalised to 1 kHz.
+    """
+
+    rmse: Optional[float]
+    steady_rmse: Optional[float]
+    lag_s: Optional[float]
+    lag_caveat: Optional[str]
+    noise: Optional[float]
+    smoothing: Optional[float]
+    normalised_smoothing: Optional[float]
+
+
+@dataclass(frozen=True)
+class JointFigures:
+    """One method's figures for one joint: per quantity, and SIHD-2's inside shares."""
+
+    quantities: dict[str, QuantityFigures]
+    inside_share: Optional[tuple[Optional[float], ...]] = None
+
+    def as_json(self) -> dict[str, Any]:
+        """``{velocity: {…}, acceleration: {…}, inside_share: [stage 1, stage 2]}``."""
+        out: dict[str, Any] = {key: asdict(q) for key, q in self.quantities.items()}
+        if self.inside_share is not None:
+            out['inside_share'] = list(self.inside_share)
+        return out
+
+
+@dataclass(frozen=True)
+class StepFigures:
+    """One method's velocity transient at one step of one joint."""
+
+    seconds: float
+    joint: str
+    jump: float
+    overshoot: float
+    relative_overshoot: float
+    settling_s: Optional[float]
 
 
 @dataclass(frozen=True)
@@ -34,9 +82,9 @@ class BagResult:
     recording: Recording
     role: str
     estimates: dict[str, Estimate]
-    joints: dict[str, Any]
+    joints: dict[str, dict[str, JointFigures]]
     summary: dict[str, Summary]
-    steps: dict[str, list[dict[str, Any]]]
+    steps: dict[str, list[StepFigures]]
     reference_error: dict[str, Optional[list[Optional[float]]]]
 
 
@@ -56,20 +104,19 @@ def _reference_error(recording: Recording) -> dict[str, Optional[list[Optional[f
     return out
 
 
-def _steps(recording: Recording, estimate: Estimate) -> list[dict[str, Any]]:
+def _steps(recording: Recording, estimate: Estimate) -> list[StepFigures]:
     """List the velocity transients of the steps in this part, for the report."""
-    return [{'seconds': s.seconds, 'joint': recording.joint_names[s.joint],
-             'jump': s.jump, 'overshoot': s.overshoot,
-             'relative_overshoot': s.relative_overshoot, 'settling_s': s.settling}
+    return [StepFigures(s.seconds, recording.joint_names[s.joint], s.jump, s.overshoot,
+                        s.relative_overshoot, s.settling)
             for s in step_transients(recording, estimate)]
 
 
-def compare(recording: Recording, role: str, params: dict[str, Any]) -> BagResult:
+def compare(recording: Recording, role: str, params: Mapping[str, Params]) -> BagResult:
     """Run paper, tuned and Kalman over one bag and gather per-joint figures."""
     estimates: dict[str, Estimate] = {}
-    joints: dict[str, dict[str, Any]] = {name: {} for name in recording.joint_names}
+    joints: dict[str, dict[str, JointFigures]] = {name: {} for name in recording.joint_names}
     summary: dict[str, Summary] = {}
-    steps: dict[str, list[dict[str, Any]]] = {}
+    steps: dict[str, list[StepFigures]] = {}
     for method, chosen in params.items():
         estimate, shares = run_method(recording, chosen)
         figures = score(recording, estimate, shares)
@@ -78,17 +125,16 @@ def compare(recording: Recording, role: str, params: dict[str, Any]) -> BagResul
         estimates[method] = estimate
         steps[method] = _steps(recording, estimate)
         for j, name in enumerate(recording.joint_names):
-            entry: dict[str, Any] = {}
+            quantities = {}
             for key, sums in figures.errors.items():
                 rmse = [s.rmse()[j] for s in sums]
                 lag = lags[key][j]
-                entry[key] = {'rmse': json_number(rmse[0]), 'steady_rmse': json_number(rmse[1]),
-                              'lag_s': json_number(lag.seconds), 'lag_caveat': lag.caveat,
-                              'noise': json_number(figures.noise[key][j]),
-                              'smoothing': json_number(figures.smoothing[key][j]),
-                              'normalised_smoothing': json_number(figures.normalised[key][j])}
-            if shares is not None:
-                entry['inside_share'] = [json_number(v) for v in shares[j]]
-            joints[name][method] = entry
+                quantities[key] = QuantityFigures(
+                    json_number(rmse[0]), json_number(rmse[1]), json_number(lag.seconds),
+                    lag.caveat, json_number(figures.noise[key][j]),
+                    json_number(figures.smoothing[key][j]),
+                    json_number(figures.normalised[key][j]))
+            inside = None if shares is None else tuple(json_number(v) for v in shares[j])
+            joints[name][method] = JointFigures(quantities, inside)
     return BagResult(recording, role, estimates, joints, summary, steps,
                      _reference_error(recording))

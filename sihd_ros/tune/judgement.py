@@ -16,8 +16,13 @@ from sihd_ros.analysis.quantities import QUANTITIES
 
 __all__ = ['Judgement', 'QuantityTreatment']
 
+#: What a quantity was scored against, in words (by reference kind).
+AGAINST = {'truth': 'the ground truth', 'measured': "the drive's measured velocity",
+           'smoother': "the smoother's fit (RTS, noise fit to the angles)",
+           'diop': 'the centred Diop et al. fit'}
 #: The words of :attr:`QuantityTreatment.treatment`.
-TUNED, JUDGED, UNCHANGED = 'tuned', 'judged', 'left as it was'
+TUNED, JUDGED, UNJUDGED, UNCHANGED = ('tuned', 'judged', 'changed, not judged',
+                                      'left as it was')
 
 
 @dataclass(frozen=True)
@@ -28,8 +33,9 @@ class QuantityTreatment:
         quantity: ``velocity`` or ``acceleration``.
         treatment: ``tuned`` (scored by the search, changed by the written
             set), ``judged`` (not scored by the search, changed by the written
-            set and judged on the held-out data) or ``left as it was`` (the
-            written set does not change it).
+            set and judged on the held-out data), ``changed, not judged``
+            (neither: nothing held out) or ``left as it was`` (the written set
+            does not change it).
         searched: Whether the search scored it.
         changed: Whether the written set changes it.
         judged: Whether the held-out check judged it.
@@ -52,13 +58,16 @@ class QuantityTreatment:
 
     def sentence(self) -> str:
         """One line for report.md and tuned.yaml's header."""
-        against = f'against the {self.reference}'
+        against = f'against {AGAINST.get(self.reference, self.reference)}'
         if self.treatment == TUNED:
-            return f'{self.quantity}: tuned (searched and judged {against})'
+            return (f'{self.quantity}: tuned, searched and judged on held-out data {against}'
+                    if self.judged else f'{self.quantity}: tuned, searched {against}, NOT '
+                    'judged on held-out data')
         if self.treatment == JUDGED:
             return (f'{self.quantity}: not searched, changed by the written set and judged '
-                    f'on the held-out data {against}' if self.judged else
-                    f'{self.quantity}: not searched, changed by the written set, NOT judged')
+                    f'on held-out data {against}')
+        if self.treatment == UNJUDGED:
+            return f'{self.quantity}: not searched, changed by the written set, NOT judged'
         return f'{self.quantity}: left as it was (the written set does not change it)'
 
 
@@ -89,7 +98,8 @@ class Judgement:
         rows = []
         for key in QUANTITIES:
             moved = key in changed
-            treatment = UNCHANGED if not moved else TUNED if key in objective else JUDGED
+            treatment = (UNCHANGED if not moved else TUNED if key in objective else
+                         JUDGED if key in judged else UNJUDGED)
             rows.append(QuantityTreatment(key, treatment, key in objective, moved,
                                           key in judged, sources[key]))
         return cls(tuple(rows), searched, kept, changed_parameters, judged)

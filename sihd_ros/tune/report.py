@@ -1,32 +1,219 @@
-"""The tuner's outputs: ``tuned.yaml``, ``report.json`` and ``report.md``."""
+"""The tuner's report, typed: ``report.json`` field for field (:meth:`TuneReport.as_json`).
+
+:func:`build_report` gathers what :func:`~sihd_ros.tune.session.tune` found
+into a :class:`TuneReport`; :mod:`sihd_ros.tune.markdown` writes it as
+``report.md``, :mod:`sihd_ros.tune.tuned_yaml` heads ``tuned.yaml`` with it.
+The warnings are :class:`~sihd_ros.report_warnings.ReportWarning` codes, as
+the replay's.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
 import math
-import textwrap
-from typing import Any, Optional, Sequence
+from typing import Any, Mapping, Optional, Sequence
 
-import numpy as np
-
-from sihd_ros.analysis.quantities import cell, json_number, QUANTITIES, UNITS
-from sihd_ros.analysis.transients import BAND, HORIZON
+from sihd_ros.analysis.quantities import json_number
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
 from sihd_ros.report_warnings import (CHANGED_NOT_JUDGED, DEGENERATE_PROJECTOR, DIOP_REFERENCE,
-                                      LAG_UNDEFINED, markdown_lines, NO_INSIDE_SHARE,
-                                      NOT_VALIDATED, ReportWarning, ROUGHNESS_NOISE,
-                                      TUNED_NOT_BETTER)
-from sihd_ros.settings import EstimatorConfig, KALMAN_NAMES, SAME_THETA
-from sihd_ros.tune.choose import DEFAULT_CHOICE, Decision, EstimatorChoice
-from sihd_ros.tune.compare import BagResult
-from sihd_ros.tune.judgement import Judgement, QuantityTreatment
+                                      LAG_UNDEFINED, NO_INSIDE_SHARE, NOT_VALIDATED,
+                                      ReportWarning, ROUGHNESS_NOISE, TUNED_NOT_BETTER)
+from sihd_ros.tune.choose import Decision, EstimatorChoice
+from sihd_ros.tune.compare import BagResult, JointFigures, StepFigures
+from sihd_ros.tune.judgement import Judgement
 from sihd_ros.tune.methods import LABELS
-from sihd_ros.tune.objectives import Summary
+from sihd_ros.tune.objectives import Params, Summary
 from sihd_ros.tune.points import Point
 from sihd_ros.tune.rules import MIN_REST
 from sihd_ros.tune.usability import scored_names
-import yaml
+
+__all__ = ['BagReport', 'build_report', 'HeldOutCheck', 'RunSetup', 'TrialReport',
+           'TuneReport', 'warnings_of']
+
+#: Figures by name (``velocity_steady_rmse``, …; None: no figure).
+Figures = dict[str, Optional[float]]
+
+
+@dataclass(frozen=True)
+class RunSetup:
+    """What the run was asked and found before the search (report.json's first keys)."""
+
+    tuning_bags: tuple[str, ...]
+    validation_bags: tuple[str, ...]
+    reference: str
+    objective: str
+    quantities: tuple[str, ...]
+    tuned_names: tuple[str, ...]
+    min_smoothing: float
+    min_inside_share: float
+    error_margin: float
+    holdout: float
+    max_overshoot: Optional[float]
+    study: str
+    seed: Optional[int]
+    storage: Optional[str]
+    date: str
+
+
+@dataclass(frozen=True)
+class TrialReport:
+    """One trial as the report lists it (chosen, or on a Pareto front)."""
+
+    trial: int
+    error: Optional[float]
+    smoothing: Optional[float]
+    feasible: bool
+    figures: dict[str, Any]
+    values: dict[str, float]
+
+    @classmethod
+    def of(cls, point: Point) -> TrialReport:
+        """The report's form of a finished trial."""
+        return cls(point.number, json_number(point.error),
+                   json_number(1.0 / point.noise if point.noise > 0 else math.inf),
+                   point.feasible, dict(point.figures), dict(point.values))
+
+
+@dataclass(frozen=True)
+class HeldOutCheck:
+    """The held-out verdict as the report gives it (:class:`~sihd_ros.tune.choose.Decision`)."""
+
+    written: str
+    judged: bool
+    judged_quantities: tuple[str, ...]
+    held_out_error: dict[str, Optional[float]]
+    held_out_steady_rmse: dict[str, Figures]
+
+    @classmethod
+    def of(cls, decision: Decision) -> HeldOutCheck:
+        """The report's form of a decision."""
+        return cls('tuned' if decision.keep_tuned else 'paper', decision.judged,
+                   decision.quantities,
+                   {m: json_number(v) for m, v in decision.errors.items()},
+                   {m: {k: json_number(v) for k, v in s.items()}
+                    for m, s in decision.steady_rmse.items()})
+
+
+@dataclass(frozen=True)
+class BagReport:
+    """One bag (or part of one) in the report: the three methods' figures."""
+
+    bag: str
+    role: str
+    reference: str
+    noise_kind: str
+    step_seconds: tuple[float, ...]
+    duration_s: float
+    scored_joints: tuple[str, ...]
+    warnings: tuple[ReportWarning, ...]
+    summary: dict[str, Figures]
+    reference_error: dict[str, Optional[list[Optional[float]]]]
+    steps: dict[str, list[StepFigures]]
+    joints: dict[str, dict[str, JointFigures]]
+
+    @classmethod
+    def of(cls, result: BagResult) -> BagReport:
+        """The report's form of one compared bag."""
+        recording, reference = result.recording, result.recording.reference
+        return cls(str(recording.bag), result.role, reference.kind, reference.noise_kind,
+                   tuple(float(s) for s in reference.step_seconds),
+                   float(recording.seconds[-1]),
+                   tuple(scored_names(recording.joint_names, recording.usability)),
+                   tuple(recording.usability.warnings),
+                   {m: _figures(s) for m, s in result.summary.items()},
+                   result.reference_error, result.steps, result.joints)
+
+    def as_json(self) -> dict[str, Any]:
+        """This bag's entry of report.json's ``bags``."""
+        document = {field.name: getattr(self, field.name)
+                    for field in dataclasses.fields(self)}
+        document.update(
+            step_seconds=list(self.step_seconds), scored_joints=list(self.scored_joints),
+            warnings=[w.as_dict() for w in self.warnings],
+            steps={m: [dataclasses.asdict(s) for s in steps] for m, steps in self.steps.items()},
+            joints={name: {m: figures.as_json() for m, figures in methods.items()}
+                    for name, methods in self.joints.items()})
+        return document
+
+
+@dataclass(frozen=True)
+class TuneReport:
+    """A tuning run's report: ``report.json`` field for field (:meth:`as_json`).
+
+    Attributes:
+        setup: What was asked (flattened into report.json's first keys).
+        parameters: ``paper`` and ``tuned`` in the paper's names, ``kalman``
+            its ``jerk_density`` and ``angle_variance``.
+        estimator: The estimator tuned.yaml runs, and why.
+        trials: Finished trials per method.
+        decision: The held-out check.
+        chosen: The chosen trial per method.
+        paper_pooled: Eq. 32's figures pooled over the tuning bags (the
+            chosen trials' are pooled so too).
+        pareto_front: Per method.
+        judgement: Per quantity tuned, judged or left as it was; per name written or kept.
+        bags: Per bag and role.
+        warnings: Of the whole run (each bag's own are in its entry).
+    """
+
+    setup: RunSetup
+    parameters: dict[str, dict[str, float]]
+    estimator: EstimatorChoice
+    trials: dict[str, int]
+    decision: HeldOutCheck
+    chosen: dict[str, TrialReport]
+    paper_pooled: Figures
+    pareto_front: dict[str, list[TrialReport]]
+    judgement: Judgement
+    bags: tuple[BagReport, ...]
+    warnings: tuple[ReportWarning, ...]
+
+    def as_json(self) -> dict[str, Any]:
+        """Return the ``report.json`` document."""
+        setup = dataclasses.asdict(self.setup)
+        setup.update(tuning_bags=list(self.setup.tuning_bags),
+                     validation_bags=list(self.setup.validation_bags),
+                     quantities=list(self.setup.quantities),
+                     tuned_names=list(self.setup.tuned_names))
+        decision = dataclasses.asdict(self.decision)
+        decision['judged_quantities'] = list(self.decision.judged_quantities)
+        return {
+            **setup, 'parameters': self.parameters, 'estimator': self.estimator.as_json(),
+            'trials': self.trials, 'decision': decision,
+            'chosen': {m: dataclasses.asdict(t) for m, t in self.chosen.items()},
+            'paper_pooled': self.paper_pooled,
+            'pareto_front': {m: [dataclasses.asdict(t) for t in front]
+                             for m, front in self.pareto_front.items()},
+            'judgement': self.judgement.as_json(),
+            'bags': [b.as_json() for b in self.bags],
+            'warnings': [w.as_dict() for w in self.warnings],
+        }
+
+
+def _figures(summary: Summary) -> Figures:
+    return {k: json_number(v) for k, v in summary.as_dict().items()}
+
+
+def build_report(setup: RunSetup, params: Mapping[str, Params], chosen: Mapping[str, Point],
+                 fronts: Mapping[str, Sequence[Point]], trials: dict[str, int],
+                 results: Sequence[BagResult], warnings: Sequence[ReportWarning],
+                 paper: Summary, decision: Decision, choice: EstimatorChoice,
+                 judgement: Judgement) -> TuneReport:
+    """Gather the report (``paper``: eq. 32 pooled over the tuning bags)."""
+    kalman = params['kalman']
+    assert isinstance(kalman, KalmanParams)
+    sets = {m: p.to_paper() for m, p in params.items() if isinstance(p, CascadeParams)}
+    return TuneReport(
+        setup, {**sets, 'kalman': {'jerk_density': kalman.jerk_density,
+                                   'angle_variance': kalman.angle_variance}},
+        choice, trials, HeldOutCheck.of(decision),
+        {m: TrialReport.of(p) for m, p in chosen.items()}, _figures(paper),
+        {m: [TrialReport.of(p) for p in points] for m, points in fronts.items()},
+        judgement, tuple(BagReport.of(r) for r in results), tuple(warnings))
+
 
 def warnings_of(results: Sequence[BagResult], decision: Decision) -> list[ReportWarning]:
     """Figures that mean nothing or sets that misbehave, with their codes."""
@@ -51,6 +238,7 @@ def warnings_of(results: Sequence[BagResult], decision: Decision) -> list[Report
 
 
 def _bag_warnings(result: BagResult) -> list[ReportWarning]:
+    """One bag's (or part's) warnings, each naming where."""
     bag = (str(result.recording.bag) if result.role != 'held out'
            else f'{result.recording.bag} (held out)')
     reference = result.recording.reference
@@ -65,7 +253,7 @@ def _bag_warnings(result: BagResult) -> list[ReportWarning]:
     for name, methods in result.joints.items():
         where = f'{bag}: {name}'
         for method, entry in methods.items():
-            shares = entry.get('inside_share')
+            shares = entry.inside_share
             known = [s for s in shares or () if s is not None]
             if shares and not known:
                 out.append(ReportWarning(NO_INSIDE_SHARE, (
@@ -76,236 +264,9 @@ def _bag_warnings(result: BagResult) -> list[ReportWarning]:
                     f'{LABELS[method]} is inside the first projector domain for '
                     f'{min(known):.1%} of steps (< {MIN_INSIDE_SHARE:.0%}): frozen estimate'),
                     where))
-            for key, figures in entry.items():
-                if key in QUANTITIES and figures['lag_s'] is None:
+            for key, figures in entry.quantities.items():
+                if figures.lag_s is None:
                     out.append(ReportWarning(LAG_UNDEFINED, (
                         f'no {key} lag for {LABELS[method]} '
-                        f'({figures["lag_caveat"] or "not a finite number"})'), where))
+                        f'({figures.lag_caveat or "not a finite number"})'), where))
     return out
-
-
-def _front(points: Sequence[Point]) -> list[dict[str, Any]]:
-    return [{'trial': p.number, 'error': json_number(p.error),
-             'smoothing': json_number(1.0 / p.noise if p.noise > 0 else math.inf),
-             'feasible': p.feasible, 'figures': p.figures, 'values': p.values} for p in points]
-
-
-def build_report(setup: dict[str, Any], params: dict[str, Any], chosen: dict[str, Point],
-                 fronts: dict[str, list[Point]], trials: dict[str, int],
-                 results: Sequence[BagResult], warnings: Sequence[ReportWarning],
-                 paper: Summary, decision: Decision, choice: EstimatorChoice,
-                 judgement: Judgement) -> dict[str, Any]:
-    """Build the whole ``report.json`` document (``paper``: eq. 32 pooled over the tuning bags)."""
-    bags = []
-    for result in results:
-        reference = result.recording.reference
-        bags.append({
-            'bag': str(result.recording.bag), 'role': result.role,
-            'reference': reference.kind, 'noise_kind': reference.noise_kind,
-            'step_seconds': [float(s) for s in reference.step_seconds],
-            'duration_s': float(result.recording.seconds[-1]),
-            'scored_joints': scored_names(result.recording.joint_names,
-                                          result.recording.usability),
-            'warnings': [w.as_dict() for w in result.recording.usability.warnings],
-            'summary': {m: {k: json_number(v) for k, v in s.as_dict().items()}
-                        for m, s in result.summary.items()},
-            'reference_error': result.reference_error,
-            'steps': result.steps,
-            'joints': result.joints,
-        })
-    return {
-        **setup,
-        'parameters': {
-            'paper': params['paper'].to_paper(), 'tuned': params['tuned'].to_paper(),
-            'kalman': {'jerk_density': params['kalman'].jerk_density,
-                       'angle_variance': params['kalman'].angle_variance},
-        },
-        'estimator': choice.as_dict(),
-        'trials': trials,
-        'decision': {
-            'written': 'tuned' if decision.keep_tuned else 'paper',
-            'judged': decision.judged,
-            'judged_quantities': list(decision.quantities),
-            'held_out_error': {m: json_number(v) for m, v in decision.errors.items()},
-            'held_out_steady_rmse': {m: {k: json_number(v) for k, v in s.items()}
-                                     for m, s in decision.steady_rmse.items()},
-        },
-        'chosen': {m: _front([p])[0] for m, p in chosen.items()},
-        'paper_pooled': {k: json_number(v) for k, v in paper.as_dict().items()},
-        'pareto_front': {m: _front(points) for m, points in fronts.items()},
-        'judgement': judgement.as_json(),
-        'bags': bags,
-        'warnings': [w.as_dict() for w in warnings],
-    }
-
-
-def _held_out_lines(report: dict[str, Any]) -> list[str]:
-    """Write the first section: the methods on data the search never saw, the verdict."""
-    decision = report['decision']
-    if not decision['judged']:
-        return ['## Held-out check', '', 'None: no held-out rows (--holdout 0) and no '
-                '--validate bag; tuned.yaml carries the searched set unjudged.', '']
-    judged = decision['judged_quantities']
-    lines = ['## Held-out check', '',
-             f'On the {report["holdout"]:.0%} of each tuning bag held out of the search'
-             + (' and the --validate bags' if report['validation_bags'] else '')
-             + ' (steady RMSE pooled over joints; error: the worst quantity relative to eq. 32,'
-             ' over every quantity the objective scores or the tuned set changes):',
-             '', '| method | ' + ' | '.join(f'{k[0]} steady RMSE ({UNITS[k]})'
-                                            for k in judged)
-             + ' | error vs eq. 32 |', '|---|' + '---|' * (len(judged) + 1)]
-    for method, steady in decision['held_out_steady_rmse'].items():
-        lines.append(f'| {LABELS[method]} | '
-                     + ' | '.join(cell(steady.get(k), 3) for k in judged)
-                     + f' | {cell(decision["held_out_error"][method], 3)} |')
-    verdict = ('tuned.yaml carries the tuned set: it beats eq. 32 there.'
-               if decision['written'] == 'tuned' else
-               'tuned.yaml keeps eq. 32: the tuned set does not beat it there.')
-    return lines + ['', verdict, '']
-
-
-def _bag_lines(bag: dict[str, Any]) -> list[str]:
-    """One bag's (or part's) summary, reference error, steps and per-joint tables."""
-    lines = [f'## {bag["bag"]} ({bag["role"]}, {bag["reference"]} reference, noise: '
-             f'{bag["noise_kind"]}, steps at '
-             f'{", ".join(f"{s:.2f}" for s in bag["step_seconds"]) or "none"} s)', '',
-             f'Scored joints (in the objective): {", ".join(bag["scored_joints"])}.', '',
-             *markdown_lines([ReportWarning(**w) for w in bag['warnings']], '### Warnings')]
-    own = bag['reference_error']
-    lines.append("Reference's own estimated error (RMS over joints): " + '; '.join(
-        f'{k} ' + ('not estimated' if v is None else
-                   f'{cell(float(np.sqrt(np.nanmean(np.square(np.array(v, float))))), 3)} '
-                   f'{UNITS[k]}') for k, v in own.items()) + '.')
-    lines += ['', '| method | v RMSE | v steady RMSE | v smoothing (at 1 kHz) | a RMSE '
-              '| a steady RMSE | a smoothing (at 1 kHz) | min inside share |',
-              '|---|---|---|---|---|---|---|---|']
-    for method, s in bag['summary'].items():
-        lines.append(
-            f'| {LABELS[method]} | {cell(s.get("velocity_rmse"), 3)} | '
-            f'{cell(s.get("velocity_steady_rmse"), 3)} | '
-            f'{cell(s.get("velocity_smoothing"), 3)} '
-            f'({cell(s.get("velocity_normalised_smoothing"), 3)}) | '
-            f'{cell(s.get("acceleration_rmse"), 3)} | '
-            f'{cell(s.get("acceleration_steady_rmse"), 3)} | '
-            f'{cell(s.get("acceleration_smoothing"), 3)} '
-            f'({cell(s.get("acceleration_normalised_smoothing"), 3)}) | '
-            f'{cell(s.get("min_share"), 3)} |')
-    if any(bag['steps'].values()):
-        lines += ['', f'Steps (velocity): overshoot past the new velocity within {HORIZON:g} '
-                  f's, settling time until the error stays within {BAND:.0%} of the jump '
-                  '(– : not within the horizon).', '', '| step (s) | joint | jump (rad/s) | '
-                  + ' | '.join(f'{LABELS[m]} overshoot, settling' for m in bag['steps'])
-                  + ' |',
-                  '|---|---|---|' + '---|' * len(bag['steps'])]
-        first = next(iter(bag['steps'].values()))
-        for i, step in enumerate(first):
-            cells = [f'{cell(bag["steps"][m][i]["overshoot"], 3)}, '
-                     + _seconds(bag['steps'][m][i]['settling_s']) for m in bag['steps']]
-            lines.append(f'| {step["seconds"]:.2f} | {step["joint"]} | '
-                         f'{cell(step["jump"], 3)} | ' + ' | '.join(cells) + ' |')
-    lines += ['', '| joint | method | v steady RMSE (rad/s) | v lag (s) | v noise | '
-              'v smoothing | a steady RMSE (rad/s²) | a lag (s) | a smoothing | inside '
-              'share (stage 1, 2) |', '|---|---|---|---|---|---|---|---|---|---|']
-    for name, methods in bag['joints'].items():
-        for method, entry in methods.items():
-            v, a = entry['velocity'], entry.get('acceleration', {})
-            shares = entry.get('inside_share')
-            lines.append(
-                f'| {name} | {LABELS[method]} | {cell(v["steady_rmse"], 3)} | '
-                f'{cell(v["lag_s"], 3)} | {cell(v["noise"], 3)} | '
-                f'{cell(v["smoothing"], 3)} | '
-                f'{cell(a.get("steady_rmse"), 3)} | {cell(a.get("lag_s"), 3)} | '
-                f'{cell(a.get("smoothing"), 3)} | '
-                + (', '.join(cell(x, 3) for x in shares) if shares else '–') + ' |')
-    return lines + ['']
-
-
-def _seconds(value: Optional[float]) -> str:
-    return '–' if value is None else f'{value:.3g} s'
-
-
-def markdown(report: dict[str, Any]) -> str:
-    """``report.md``: the held-out check, parameters, then each bag and joint."""
-    lines = ['# sihd_tune report', '',
-             f'Tuned on {", ".join(report["tuning_bags"])} against the '
-             f'{report["reference"]} reference, objective {report["objective"]} '
-             f'(steady error: step windows left out), {report["trials"]["sihd2"]} SIHD-2 '
-             f'and {report["trials"]["kalman"]} Kalman trials in study '
-             f'`{report["study"]}`; chosen: the smoothest set within '
-             f'{report["error_margin"]:.0%} of the least error, with smoothing ratio '
-             f'normalised to 1 kHz ≥ {report["min_smoothing"]:g} and inside share ≥ '
-             f'{report["min_inside_share"]:g}. {report["date"]}.', '']
-    lines += markdown_lines([ReportWarning(**w) for w in report['warnings']])
-    lines += ['## What was judged', '', *(f'- {line}' for line in _judgement_lines(report)), '']
-    lines += _held_out_lines(report)
-    lines += ['## Parameters', '', '| name | eq. 32 | tuned |', '|---|---|---|']
-    paper, tuned = report['parameters']['paper'], report['parameters']['tuned']
-    lines += [f'| {k} | {paper[k]:.6g} | {tuned[k]:.6g} |' for k in paper]
-    kalman = report['parameters']['kalman']
-    estimator = report['estimator']
-    lines += ['', f'Kalman filter: jerk density q = {kalman["jerk_density"]:.4g} rad²/s⁵ '
-              f'(tuned), angle variance r = {kalman["angle_variance"]:.4g} rad² (from the '
-              'data); tuned.yaml gives them as kalman.jerk_density and '
-              'kalman.angle_variance.', '',
-              f'**tuned.yaml runs `estimator: {estimator["written"]}`**: {estimator["reason"]}.',
-              '']
-    for bag in report['bags']:
-        lines += _bag_lines(bag)
-    return '\n'.join(lines)
-
-
-def tuned_yaml(config: EstimatorConfig, tuned: CascadeParams, kalman: KalmanParams,
-               report: dict[str, Any], choice: EstimatorChoice = DEFAULT_CHOICE) -> str:
-    """Return a ROS 2 parameter file keyed ``/**`` (any node name) with the tuned sets.
-
-    Both estimators' tuned parameters, under the node's names (the Kalman
-    filter's nested as ``kalman:``, as ROS 2 reads ``kalman.jerk_density``);
-    ``estimator`` is ``choice``'s.
-    """
-    chosen = report['chosen']['sihd2']['figures']
-    paper = report['paper_pooled']  # pooled over the tuning bags, as the chosen figures
-    lines = [f'# Made by sihd_tune on {report["date"]}.',
-             f'# Bags: {", ".join(report["tuning_bags"])}; reference: {report["reference"]};'
-             f' objective: {report["objective"]}; tuned: {", ".join(report["tuned_names"])}.']
-    for key in report['quantities']:
-        lines.append(f'# {key}: steady RMSE {cell(chosen[f"{key}_steady_rmse"])} '
-                     f'{UNITS[key]} (eq. 32: {cell(paper[f"{key}_steady_rmse"])}), smoothing '
-                     f'ratio {cell(chosen[f"{key}_smoothing"])} (eq. 32: '
-                     f'{cell(paper[f"{key}_smoothing"])})')
-    lines += [f'# {line}' for line in _judgement_lines(report)]
-    decision = report['decision']
-    if decision['judged']:
-        lines.append(f'# Held out of the search: tuned {cell(decision["held_out_error"]["tuned"])}'
-                     f"× eq. 32's error; written: "
-                     + ('the tuned set.' if decision['written'] == 'tuned' else
-                        "eq. 32's values (the tuned set did not beat it)."))
-    values = tuned.to_paper()
-    for stage in ('1', '2'):
-        if values[f'theta_{stage}b'] == values[f'theta_{stage}']:
-            values[f'theta_{stage}b'] = SAME_THETA
-    node = {'joint_names': list(config.joint_names), 'gear_ratio': float(config.gear_ratio),
-            'sample_period': float(config.sample_period), 'max_gap': float(config.max_gap),
-            'skip_stale': bool(config.skip_stale), 'estimator': choice.estimator,
-            **{name: float(value) for name, value in values.items()},
-            'kalman': {field: float(getattr(kalman, field)) for field in KALMAN_NAMES.values()}}
-    lines += textwrap.wrap(f'estimator: {choice.estimator}, {choice.reason}.', 97,
-                           initial_indent='# ', subsequent_indent='#   ')
-    lines += ['# Load with: sihd_node --ros-args --params-file tuned.yaml, or '
-              'sihd_replay BAG --params tuned.yaml.',
-              _yaml({'/**': {'ros__parameters': node}}), '']
-    return '\n'.join(lines)
-
-
-def _judgement_lines(report: dict[str, Any]) -> list[str]:
-    """Per quantity tuned, judged or left as it was, and the names written or kept."""
-    judgement = report['judgement']
-    treatments = [QuantityTreatment(**q) for q in judgement['quantities']]
-    return Judgement(tuple(treatments), tuple(judgement['searched_parameters']),
-                     tuple(judgement['kept_parameters']),
-                     tuple(judgement['changed_parameters']),
-                     tuple(judgement['judged_quantities'])).lines()
-
-
-def _yaml(document: dict[str, Any]) -> str:
-    """Block YAML, strings quoted where YAML would read another type (on, 1, a: b)."""
-    return yaml.safe_dump(document, sort_keys=False, default_flow_style=False).rstrip('\n')

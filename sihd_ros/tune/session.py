@@ -21,6 +21,7 @@ import numpy as np
 from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.bags.reader import BagError
 from sihd_ros.estimation import CascadeParams
+from sihd_ros.estimation.kalman import KalmanParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.report_warnings import MAX_OVERSHOOT_UNUSED, ReportWarning
 from sihd_ros.settings import EstimatorConfig
@@ -28,14 +29,16 @@ from sihd_ros.tune.choices import OBJECTIVES, TuneOptions
 from sihd_ros.tune.choose import choose_estimator, choose_set, decide, Decision, EstimatorChoice
 from sihd_ros.tune.compare import BagResult, compare
 from sihd_ros.tune.judgement import Judgement
-from sihd_ros.tune.objectives import angle_variance, evaluate, Summary
+from sihd_ros.tune.objectives import angle_variance, evaluate, Params, Summary
 from sihd_ros.tune.points import best_smoothing, pareto_front, Point, points
 from sihd_ros.tune.recording import part, prepare, Recording
 from sihd_ros.tune.reference import quantity_sources
-from sihd_ros.tune.report import build_report, markdown, tuned_yaml, warnings_of
+from sihd_ros.tune.markdown import markdown
+from sihd_ros.tune.report import build_report, RunSetup, TuneReport, warnings_of
 from sihd_ros.tune.space import changed_names, KALMAN_SPACE, moved_by, searchable
 from sihd_ros.tune.storage import StorageSpec
 from sihd_ros.tune.trial import Task
+from sihd_ros.tune.tuned_yaml import tuned_yaml
 from sihd_ros.tune.workers import run_workers
 from sihd_ros.tune.usability import require_scorable
 
@@ -68,7 +71,8 @@ class Outcome:
         config: The base configuration with the bags' joints.
         params: ``paper``, ``tuned`` (SIHD-2) and ``kalman`` parameters.
         written: The SIHD-2 set ``tuned.yaml`` carries (eq. 32 unless the tuned one won).
-        report: The report (``report.json``'s content).
+        report: The report (:meth:`~sihd_ros.tune.report.TuneReport.as_json` is
+            ``report.json``).
         every: Every finished trial per method.
         fronts: Their Pareto fronts.
         chosen: The chosen trial per method.
@@ -80,9 +84,9 @@ class Outcome:
     """
 
     config: EstimatorConfig
-    params: dict[str, Any]
-    written: Any
-    report: dict[str, Any]
+    params: dict[str, Params]
+    written: CascadeParams
+    report: TuneReport
     every: dict[str, list[Point]]
     fronts: dict[str, list[Point]]
     chosen: dict[str, Point]
@@ -202,19 +206,15 @@ def _choose(options: TuneOptions, every: dict[str, list[Point]],
     return chosen
 
 
-def _report_setup(options: TuneOptions, kinds: Sequence[str], quantities: Sequence[str],
-                  names: Sequence[str]) -> dict[str, Any]:
-    return {
-        'tuning_bags': [str(b) for b in options.bags],
-        'validation_bags': [str(b) for b in options.validate],
-        'reference': '/'.join(kinds), 'objective': options.objective or '+'.join(quantities),
-        'quantities': list(quantities), 'tuned_names': list(names),
-        'min_smoothing': options.min_smoothing, 'min_inside_share': MIN_INSIDE_SHARE,
-        'error_margin': options.error_margin, 'holdout': options.holdout,
-        'max_overshoot': options.max_overshoot, 'study': options.study, 'seed': options.seed,
-        'storage': options.storage and StorageSpec(options.storage).label,
-        'date': datetime.now(timezone.utc).strftime('%Y-%m-%dT%H:%M:%SZ'),
-    }
+def _report_setup(options: TuneOptions, kinds: Sequence[str], quantities: tuple[str, ...],
+                  names: tuple[str, ...]) -> RunSetup:
+    return RunSetup(
+        tuple(str(b) for b in options.bags), tuple(str(b) for b in options.validate),
+        '/'.join(kinds), options.objective or '+'.join(quantities), quantities, names,
+        options.min_smoothing, MIN_INSIDE_SHARE, options.error_margin, options.holdout,
+        options.max_overshoot, options.study, options.seed,
+        options.storage and StorageSpec(options.storage).label,
+        datetime.now(timezone.utc).strftime('%Y-%m-%dT%H:%M:%SZ'))
 
 
 def _flags(options: TuneOptions, results: Sequence[BagResult], decision: Decision,
@@ -307,11 +307,12 @@ def _paper_point(task: Task, paper: Summary) -> Point:
 def write_outputs(outcome: Outcome, folder: Path, min_smoothing: float, plots: bool) -> None:
     """Write ``tuned.yaml``, ``report.json``, ``report.md`` and (``plots``) ``figures/``."""
     report = outcome.report
+    kalman = outcome.params['kalman']
+    assert isinstance(kalman, KalmanParams)
     folder.mkdir()
-    (folder / 'tuned.yaml').write_text(tuned_yaml(outcome.config, outcome.written,
-                                                  outcome.params['kalman'], report,
-                                                  outcome.choice))
-    (folder / 'report.json').write_text(json.dumps(report, indent=2) + '\n')
+    (folder / 'tuned.yaml').write_text(tuned_yaml(outcome.config, outcome.written, kalman,
+                                                  report))
+    (folder / 'report.json').write_text(json.dumps(report.as_json(), indent=2) + '\n')
     (folder / 'report.md').write_text(markdown(report))
     if plots:
         from sihd_ros.tune import plots as figures  # matplotlib only when drawing

@@ -9,17 +9,19 @@ import pytest
 
 from sihd_ros.settings import load_config
 from sihd_ros.tune.choices import ALL, TuneOptions
+from sihd_ros.tune.markdown import markdown
 from sihd_ros.tune.objectives import evaluate
 from sihd_ros.tune.recording import part, prepare
 from sihd_ros.tune.session import tune
 from sihd_ros.tune.space import searchable, STAGE_2
+from sihd_ros.tune.tuned_yaml import tuned_yaml
 
 CONFIG = load_config(None)[0]
 
 
 @pytest.fixture(scope='module')
 def drive_bag(tmp_path_factory, bag_factory) -> Path:
-    """The paper run at 100 Hz (short), its JointState carrying a noisy drive velocity."""
+    """Write the paper run at 100 Hz (short), its JointState carrying a noisy drive velocity."""
     return bag_factory(tmp_path_factory.mktemp('drive') / 'drive', sample_period=0.01,
                        velocity_std=0.01)
 
@@ -47,9 +49,14 @@ def test_the_default_tuner_judges_the_acceleration_beside_a_drive_velocity(drive
     assert treatment.treatment == ('tuned' if outcome.changed_parameters else 'left as it was')
     tuned, paper = _truth_acceleration(drive_bag, outcome.written)
     assert tuned <= paper
-    report = outcome.report['judgement']
+    report = outcome.report.as_json()['judgement']
     assert [q['quantity'] for q in report['quantities']] == ['velocity', 'acceleration']
     assert report['judged_every_change'] is True
+    # report.md and tuned.yaml's header say how the acceleration was treated.
+    said = f"acceleration: {treatment.treatment}"
+    assert said in markdown(outcome.report)
+    assert f'# {said}' in tuned_yaml(CONFIG, outcome.written, outcome.params['kalman'],
+                                     outcome.report)
 
 
 def test_a_velocity_objective_keeps_the_acceleration_stage(drive_bag) -> None:

@@ -11,13 +11,17 @@ import pytest
 
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.kalman import KalmanParams
+from sihd_ros.report_warnings import NO_INSIDE_SHARE, NOT_VALIDATED, ReportWarning
 from sihd_ros.settings import ESTIMATORS, load_config, load_parameters
+from sihd_ros.tune.choose import (choose_estimator, decide, Decision, DEFAULT_CHOICE,
+                                  EstimatorChoice)
 from sihd_ros.tune.cli import ESTIMATOR_CHOICES
-from sihd_ros.tune.choose import choose_estimator, decide, EstimatorChoice
 from sihd_ros.tune.compare import BagResult, compare
+from sihd_ros.tune.judgement import Judgement
 from sihd_ros.tune.objectives import Summary
 from sihd_ros.tune.recording import prepare
-from sihd_ros.tune.report import tuned_yaml, warnings_of
+from sihd_ros.tune.report import HeldOutCheck, RunSetup, TrialReport, TuneReport, warnings_of
+from sihd_ros.tune.tuned_yaml import tuned_yaml
 import yaml
 
 # numpy's and Python's own warnings fail these tests: each condition is the tool's.
@@ -26,20 +30,20 @@ pytestmark = pytest.mark.filterwarnings('error')
 CONFIG = load_config(None)[0]
 
 
-def report_of(paper_first_bag: float = 0.5, paper_pooled: float = 0.25) -> dict:
-    """Return a report.json document with what tuned_yaml reads (two tuning bags)."""
+def report_of(paper_pooled: float = 0.25, choice: EstimatorChoice = DEFAULT_CHOICE
+              ) -> TuneReport:
+    """Return a report with what tuned_yaml reads (two tuning bags)."""
     figures = {'velocity_steady_rmse': 0.01, 'velocity_smoothing': 150.0}
-    return {
-        'date': '2026-12-14T19:00:00Z', 'tuning_bags': ['a', 'b'], 'reference': 'truth',
-        'objective': 'velocity', 'tuned_names': ['theta_1'], 'quantities': ['velocity'],
-        'chosen': {'sihd2': {'figures': figures}},
-        'decision': {'judged': False, 'written': 'tuned'},
-        'paper_pooled': {'velocity_steady_rmse': paper_pooled, 'velocity_smoothing': 300.0},
-        'bags': [{'summary': {'paper': {'velocity_steady_rmse': paper_first_bag,
-                                        'velocity_smoothing': 900.0}}},
-                 {'summary': {'paper': {'velocity_steady_rmse': 0.1,
-                                        'velocity_smoothing': 100.0}}}],
-    }
+    setup = RunSetup(('a', 'b'), (), 'truth', 'velocity', ('velocity',), ('theta_1',), 0.0,
+                     0.5, 0.1, 0.0, None, 'sihd_tune', 0, None, '2026-12-14T19:00:00Z')
+    judgement = Judgement.of(('velocity',), ('velocity', 'acceleration'), (),
+                             {'velocity': 'truth', 'acceleration': 'truth'}, ('theta_1',), (),
+                             ('theta_1',))
+    return TuneReport(setup, {}, choice, {'sihd2': 1, 'kalman': 1},
+                      HeldOutCheck.of(Decision({'tuned': None}, {}, True)),
+                      {'sihd2': TrialReport(1, 0.5, 150.0, True, figures, {})},
+                      {'velocity_steady_rmse': paper_pooled, 'velocity_smoothing': 300.0},
+                      {}, judgement, (), ())
 
 
 def write_tuned(path: Path, config=CONFIG, report=None) -> Path:
@@ -68,12 +72,16 @@ def test_tuned_yaml_joint_names_round_trip(tmp_path) -> None:
 
 
 def test_tuned_yaml_compares_with_the_pooled_eq32() -> None:
-    """The tuned figures are pooled over the tuning bags: so is the eq. 32 they face."""
+    """The tuned figures are pooled over the tuning bags: so is the eq. 32 they face.
+
+    Also the header says what was judged: here nothing (no held-out data).
+    """
     text = tuned_yaml(CONFIG, CascadeParams.paper(), KalmanParams(),
-                      report_of(paper_first_bag=0.5, paper_pooled=0.25))
+                      report_of(paper_pooled=0.25))
     comment = next(line for line in text.splitlines() if line.startswith('# velocity:'))
     assert comment == ('# velocity: steady RMSE 0.01 rad/s (eq. 32: 0.25), smoothing ratio '
                        '150 (eq. 32: 300)')
+    assert '# acceleration: not searched, changed by the written set, NOT judged' in text
 
 
 def test_a_joint_that_never_stepped_is_warned_about(states_bag, tmp_path) -> None:
@@ -85,12 +93,13 @@ def test_a_joint_that_never_stepped_is_warned_about(states_bag, tmp_path) -> Non
     config = load_config(None, [('joint_names', ['a', 'b']), ('gear_ratio', 1.0)])[0]
     recording = prepare(bag, '/joint_states', config, 'diop')
     result = compare(recording, 'tuning', {'paper': config.params})
-    assert result.joints['b']['paper']['inside_share'] == [None, None]
+    assert result.joints['b']['paper'].inside_share == (None, None)
     unjudged = decide([], {'paper': config.params}, ('velocity',))
-    found = [w for w in warnings_of([result], unjudged) if ': b: ' in w and 'inside' in w]
-    assert found == [f'{bag}: b: no inside-domain share for SIHD-2 eq. 32: the estimator '
-                     'never stepped (no accepted sample beyond the initialising ones)']
-    assert not [w for w in warnings_of([result], unjudged) if ': a: ' in w and 'inside' in w]
+    found = [w for w in warnings_of([result], unjudged) if w.code == NO_INSIDE_SHARE]
+    assert found == [ReportWarning(NO_INSIDE_SHARE, 'no inside-domain share for SIHD-2 eq. 32: '
+                                   'the estimator never stepped (no accepted sample beyond the '
+                                   'initialising ones)', f'{bag}: b')]
+    assert warnings_of([result], unjudged)[0].code == NOT_VALIDATED
 
 
 def test_tuned_yaml_gives_both_filters_under_the_node_names(tmp_path) -> None:
@@ -98,8 +107,8 @@ def test_tuned_yaml_gives_both_filters_under_the_node_names(tmp_path) -> None:
     kalman = KalmanParams(jerk_density=0.087, angle_variance=6.5e-8)
     choice = EstimatorChoice('kalman', '--estimator kalman')
     path = tmp_path / 'tuned.yaml'
-    path.write_text(tuned_yaml(CONFIG, CascadeParams.paper(theta_1=0.99), kalman, report_of(),
-                               choice))
+    path.write_text(tuned_yaml(CONFIG, CascadeParams.paper(theta_1=0.99), kalman,
+                               report_of(choice=choice)))
     notes: list[str] = []
     loaded, unknown = load_config(path, notes=notes)
     assert not unknown and not notes

@@ -1,0 +1,66 @@
+"""``tuned.yaml``: both tuned sets under the node's names, headed by what was judged."""
+
+from __future__ import annotations
+
+import textwrap
+from typing import Any
+
+from sihd_ros.analysis.quantities import cell, UNITS
+from sihd_ros.estimation import CascadeParams
+from sihd_ros.estimation.kalman import KalmanParams
+from sihd_ros.settings import EstimatorConfig, KALMAN_NAMES, SAME_THETA
+from sihd_ros.tune.report import TuneReport
+import yaml
+
+__all__ = ['tuned_yaml']
+
+
+def tuned_yaml(config: EstimatorConfig, tuned: CascadeParams, kalman: KalmanParams,
+               report: TuneReport) -> str:
+    """Return a ROS 2 parameter file keyed ``/**`` (any node name) with the tuned sets.
+
+    Both estimators' tuned parameters, under the node's names (the Kalman
+    filter's nested as ``kalman:``, as ROS 2 reads ``kalman.jerk_density``);
+    ``estimator`` is the report's choice. The header says, per quantity,
+    whether it was tuned, judged or left as it was, and which names were
+    written or kept.
+    """
+    chosen = report.chosen['sihd2'].figures
+    paper = report.paper_pooled  # pooled over the tuning bags, as the chosen figures
+    setup, choice = report.setup, report.estimator
+    lines = [f'# Made by sihd_tune on {setup.date}.',
+             f'# Bags: {", ".join(setup.tuning_bags)}; reference: {setup.reference};'
+             f' objective: {setup.objective}; tuned: {", ".join(setup.tuned_names)}.']
+    for key in setup.quantities:
+        lines.append(f'# {key}: steady RMSE {cell(chosen[f"{key}_steady_rmse"])} '
+                     f'{UNITS[key]} (eq. 32: {cell(paper[f"{key}_steady_rmse"])}), smoothing '
+                     f'ratio {cell(chosen[f"{key}_smoothing"])} (eq. 32: '
+                     f'{cell(paper[f"{key}_smoothing"])})')
+    for line in report.judgement.lines():
+        lines += textwrap.wrap(line, 97, initial_indent='# ', subsequent_indent='#   ')
+    decision = report.decision
+    if decision.judged:
+        lines.append(f'# Held out of the search: tuned {cell(decision.held_out_error["tuned"])}'
+                     f"× eq. 32's error; written: "
+                     + ('the tuned set.' if decision.written == 'tuned' else
+                        "eq. 32's values (the tuned set did not beat it)."))
+    values = tuned.to_paper()
+    for stage in ('1', '2'):
+        if values[f'theta_{stage}b'] == values[f'theta_{stage}']:
+            values[f'theta_{stage}b'] = SAME_THETA
+    node = {'joint_names': list(config.joint_names), 'gear_ratio': float(config.gear_ratio),
+            'sample_period': float(config.sample_period), 'max_gap': float(config.max_gap),
+            'skip_stale': bool(config.skip_stale), 'estimator': choice.estimator,
+            **{name: float(value) for name, value in values.items()},
+            'kalman': {field: float(getattr(kalman, field)) for field in KALMAN_NAMES.values()}}
+    lines += textwrap.wrap(f'estimator: {choice.estimator}, {choice.reason}.', 97,
+                           initial_indent='# ', subsequent_indent='#   ')
+    lines += ['# Load with: sihd_node --ros-args --params-file tuned.yaml, or '
+              'sihd_replay BAG --params tuned.yaml.',
+              _yaml({'/**': {'ros__parameters': node}}), '']
+    return '\n'.join(lines)
+
+
+def _yaml(document: dict[str, Any]) -> str:
+    """Block YAML, strings quoted where YAML would read another type (on, 1, a: b)."""
+    return yaml.safe_dump(document, sort_keys=False, default_flow_style=False).rstrip('\n')
