@@ -62,7 +62,7 @@ def choose_reference(asked: str, path: Path, states: JointStates,
 
 
 def choose_set(candidates: Sequence[Point], quantities: Sequence[str], margin: float = 0.0
-           ) -> Optional[Point]:
+               ) -> Optional[Point]:
     """Return the chosen point (see the module docstring), or None if none is feasible.
 
     Among the admissible points, the least noisy of those whose error is

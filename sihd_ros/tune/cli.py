@@ -166,22 +166,23 @@ def _print_summary(report: TuneReport, out: Path, figures: bool) -> None:
     print(f'wrote {out}/: {listed}')
 
 
-class _Prefixed(logging.Formatter):
-    """``sihd_tune: message``, ``sihd_tune: warning: message`` from WARNING up."""
+class _Stderr(logging.Handler):
+    """``sihd_tune: message``, ``sihd_tune: warning: message`` from WARNING up, on stderr.
 
-    def format(self, record: logging.LogRecord) -> str:
-        """Prefix the message with the program and, from WARNING up, the level."""
+    The stream is looked up at each record: the process's stderr may be replaced.
+    """
+
+    def emit(self, record: logging.LogRecord) -> None:
+        """Print the record, prefixed with the program and, from WARNING up, the level."""
         level = '' if record.levelno < logging.WARNING else f'{record.levelname.lower()}: '
-        return f'sihd_tune: {level}{record.getMessage()}'
+        print(f'sihd_tune: {level}{record.getMessage()}', file=sys.stderr)
 
 
 def _log_to_stderr() -> None:
     """Print what :func:`~sihd_ros.tune.session.tune` logs, on stderr (once)."""
     log = logging.getLogger('sihd_ros.tune')
-    if not any(isinstance(h.formatter, _Prefixed) for h in log.handlers):
-        handler = logging.StreamHandler(sys.stderr)
-        handler.setFormatter(_Prefixed())
-        log.addHandler(handler)
+    if not any(isinstance(h, _Stderr) for h in log.handlers):
+        log.addHandler(_Stderr())
         log.setLevel(logging.INFO)
 
 

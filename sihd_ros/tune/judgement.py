@@ -1,4 +1,4 @@
-"""What a tuning run judged: per quantity tuned, judged or left as it was; per name written or kept.
+"""What a tuning run judged: per quantity tuned, judged or left as it was; per name kept or not.
 
 The rule (issue #26): a parameter that moves only a quantity the search did
 not score is not searched and keeps its base value

@@ -99,7 +99,7 @@ def _bag_lines(bag: BagReport) -> list[str]:
 
 
 def _step_lines(bag: BagReport) -> list[str]:
-    """The step table: each method's overshoot and settling at each step."""
+    """Write the step table: each method's overshoot and settling at each step."""
     if not any(bag.steps.values()):
         return []
     lines = ['', f'Steps (velocity): overshoot past the new velocity within {HORIZON:g} '
@@ -117,7 +117,7 @@ def _step_lines(bag: BagReport) -> list[str]:
 
 
 def _joint_lines(bag: BagReport) -> list[str]:
-    """The per-joint table."""
+    """Write the per-joint table."""
     lines = ['', '| joint | method | v steady RMSE (rad/s) | v lag (s) | v noise | '
              'v smoothing | a steady RMSE (rad/s²) | a lag (s) | a smoothing | inside '
              'share (stage 1, 2) |', '|---|---|---|---|---|---|---|---|---|---|']

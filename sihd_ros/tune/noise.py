@@ -1,4 +1,4 @@
-"""The noise of an estimate: σ at settled rest, or the roughness of a recording that rests too little.
+"""The noise of an estimate: σ at settled rest, or roughness where a recording rests too little.
 
 * **Rest**: the σ of the estimate minus the reference's moving average over
   the settled-rest rows (:mod:`sihd_ros.tune.rules`): Table 1's σ, without

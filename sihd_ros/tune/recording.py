@@ -94,7 +94,8 @@ def prepare(path: Path, topic: str, config: EstimatorConfig, reference: str,
         joints: ``--joints`` (``auto``: every joint of the topic when it has
             none of the configured ones), as :func:`read_joint_states` takes it.
         diop_span: Window span (s) of a ``diop`` reference.
-        holdout: Share of the time held out of the search (:func:`~sihd_ros.tune.rules.held_out_rows`).
+        holdout: Share of the time held out of the search
+            (:func:`~sihd_ros.tune.rules.held_out_rows`).
 
     Raises:
         BagError: No JointState topic, joints missing (a tuned set must cover
@@ -131,7 +132,8 @@ def build_recording(path: Path, states: JointStates, truth: Optional[GroundTruth
         kind: The reference (``truth``, ``measured``, ``smoother`` or ``diop``; it
             must exist).
         diop_span: Window span (s) of a ``diop`` reference.
-        holdout: Share of the time held out of the search (:func:`~sihd_ros.tune.rules.held_out_rows`).
+        holdout: Share of the time held out of the search
+            (:func:`~sihd_ros.tune.rules.held_out_rows`).
     """
     # The node's own classification of the samples (steps, resets, skipped ones).
     estimator = WinchEstimator(config)
@@ -142,7 +144,7 @@ def build_recording(path: Path, states: JointStates, truth: Optional[GroundTruth
     seconds = (times - times[0]) * 1e-9
     step = median_step(seconds, config.sample_period)
     found = reference_values(kind, states, truth, angles, seconds, steps, reset, config,
-                              diop_span)
+                             diop_span)
     ref, spacing = reference_rules(kind, found, seconds, step, holdout=holdout)
     checks = JointInput(
         path, tuple(config.joint_names), seconds, angles, kind, found.rows,

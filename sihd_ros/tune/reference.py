@@ -22,7 +22,7 @@ from sihd_ros.analysis.windows import diop_window
 from sihd_ros.bags.reader import GroundTruth, JointStates
 from sihd_ros.settings import EstimatorConfig
 from sihd_ros.tune.choices import DIOP_SPAN, HOLDOUT_SHARE
-from sihd_ros.tune.rules import Curves, Reference, ReferenceValues, reference_rules
+from sihd_ros.tune.rules import Curves, Reference, reference_rules, ReferenceValues
 
 __all__ = ['build_reference', 'DIOP_DEGREE', 'quantity_sources', 'reference_values',
            'SOURCES']
@@ -88,7 +88,10 @@ def reference_values(kind: str, states: JointStates, truth: Optional[GroundTruth
 
 
 def quantity_sources(kind: str) -> dict[str, str]:
-    """What each quantity of a reference of ``kind`` is (``measured``: the smoother's acceleration)."""
+    """Return what each quantity of a ``kind`` reference is scored against.
+
+    ``measured``: the drive's velocity and the smoother's acceleration.
+    """
     return {key: SOURCES.get(kind, {}).get(key, kind) for key in QUANTITIES}
 
 
@@ -123,8 +126,9 @@ def build_reference(kind: str, states: JointStates, truth: Optional[GroundTruth]
         stepping: (J,) bool, the joints whose jumps are steps (default all),
             which also decide the noise kind (see :func:`reference_rules`).
         diop_span: Window span (s) of a ``diop`` reference.
-        holdout: Share of the time held out of the search (:func:`held_out_rows`).
+        holdout: Share of the time held out of the search
+            (:func:`~sihd_ros.tune.rules.held_out_rows`).
     """
     found = reference_values(kind, states, truth, angles, seconds, steps, reset, config,
-                              diop_span)
+                             diop_span)
     return reference_rules(kind, found, seconds, step, stepping, holdout)

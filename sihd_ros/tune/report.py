@@ -71,7 +71,7 @@ class TrialReport:
 
     @classmethod
     def of(cls, point: Point) -> TrialReport:
-        """The report's form of a finished trial."""
+        """Return the report's form of a finished trial."""
         return cls(point.number, json_number(point.error),
                    json_number(1.0 / point.noise if point.noise > 0 else math.inf),
                    point.feasible, dict(point.figures), dict(point.values))
@@ -89,7 +89,7 @@ class HeldOutCheck:
 
     @classmethod
     def of(cls, decision: Decision) -> HeldOutCheck:
-        """The report's form of a decision."""
+        """Return the report's form of a decision."""
         return cls('tuned' if decision.keep_tuned else 'paper', decision.judged,
                    decision.quantities,
                    {m: json_number(v) for m, v in decision.errors.items()},
@@ -116,7 +116,7 @@ class BagReport:
 
     @classmethod
     def of(cls, result: BagResult) -> BagReport:
-        """The report's form of one compared bag."""
+        """Return the report's form of one compared bag."""
         recording, reference = result.recording, result.recording.reference
         return cls(str(recording.bag), result.role, reference.kind, reference.noise_kind,
                    tuple(float(s) for s in reference.step_seconds),
@@ -127,7 +127,7 @@ class BagReport:
                    result.reference_error, result.steps, result.joints)
 
     def as_json(self) -> dict[str, Any]:
-        """This bag's entry of report.json's ``bags``."""
+        """Return this bag's entry of report.json's ``bags``."""
         document = {field.name: getattr(self, field.name)
                     for field in dataclasses.fields(self)}
         document.update(

@@ -6,8 +6,8 @@ writing its files (:func:`write_outputs`); other tools call it the same way.
 
 from __future__ import annotations
 
-import dataclasses
 from contextlib import contextmanager
+import dataclasses
 from dataclasses import dataclass
 from datetime import datetime, timezone
 import json
@@ -21,26 +21,26 @@ import numpy as np
 from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.bags.reader import BagError
 from sihd_ros.estimation import CascadeParams
-from sihd_ros.estimation.kalman import KalmanParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
+from sihd_ros.estimation.kalman import KalmanParams
 from sihd_ros.report_warnings import MAX_OVERSHOOT_UNUSED, ReportWarning
 from sihd_ros.settings import EstimatorConfig
 from sihd_ros.tune.choices import OBJECTIVES, TuneOptions
 from sihd_ros.tune.choose import choose_estimator, choose_set, decide, Decision, EstimatorChoice
 from sihd_ros.tune.compare import BagResult, compare
 from sihd_ros.tune.judgement import Judgement
+from sihd_ros.tune.markdown import markdown
 from sihd_ros.tune.objectives import angle_variance, evaluate, Params, Summary
 from sihd_ros.tune.points import best_smoothing, pareto_front, Point, points
 from sihd_ros.tune.recording import part, prepare, Recording
 from sihd_ros.tune.reference import quantity_sources
-from sihd_ros.tune.markdown import markdown
 from sihd_ros.tune.report import build_report, RunSetup, TuneReport, warnings_of
 from sihd_ros.tune.space import changed_names, KALMAN_SPACE, moved_by, searchable
 from sihd_ros.tune.storage import StorageSpec
 from sihd_ros.tune.trial import Task
 from sihd_ros.tune.tuned_yaml import tuned_yaml
-from sihd_ros.tune.workers import run_workers
 from sihd_ros.tune.usability import require_scorable
+from sihd_ros.tune.workers import run_workers
 
 __all__ = ['no_progress', 'Outcome', 'ProgressFactory', 'read_recordings', 'tune',
            'write_outputs']
@@ -57,6 +57,7 @@ def no_progress(description: str, total: Optional[int] = None, unit: str = 'it'
                 ) -> Iterator[Callable[[int], None]]:
     """Report no progress (the default of :func:`tune`)."""
     yield lambda n: None
+
 
 #: Kalman trials per SIHD-2 trial (one parameter to search, against eight), and the least.
 KALMAN_SHARE = 0.25
@@ -180,8 +181,7 @@ def _search(options: TuneOptions, tasks: Sequence[Task], setup: dict[str, Any],
                    if options.storage is None and options.jobs > 1 else None)
         spec = StorageSpec(url=options.storage, journal=journal)
         with progress('trials', sum(trials.values()), 'trial') as advance:
-            studies = run_workers(jobs, spec, options.jobs, setup, options.seed,
-                                         advance)
+            studies = run_workers(jobs, spec, options.jobs, setup, options.seed, advance)
         return {m: points(s) for m, s in zip(('sihd2', 'kalman'), studies)}
 
 
@@ -290,7 +290,7 @@ def tune(options: TuneOptions, config: EstimatorConfig,
 def _judgement(options: TuneOptions, quantities: tuple[str, ...], names: tuple[str, ...],
                base: CascadeParams, written: CascadeParams, choice: EstimatorChoice,
                decision: Decision, recordings: Sequence[Recording]) -> Judgement:
-    """What the written set changes (the node's estimator's), and what judged it."""
+    """Gather what the written set changes (the node's estimator's), and what judged it."""
     changed = changed_names(base, written)
     moved = moved_by(KALMAN_SPACE if choice.estimator == 'kalman' else changed)
     sources = {key: '/'.join(sorted({quantity_sources(r.reference.kind)[key]

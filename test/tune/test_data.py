@@ -9,10 +9,11 @@ from sihd_ros.bags.reader import BagError, read_bag
 from sihd_ros.estimation import CascadeParams, timing
 from sihd_ros.estimator import WinchEstimator
 from sihd_ros.settings import load_config
+from sihd_ros.tune.objectives import run_method
 from sihd_ros.tune.recording import prepare
+from sihd_ros.tune.reference import quantity_sources
 from sihd_ros.tune.rules import (moving_average, REST_FRACTION, REST_SETTLE, STEP_WINDOW,
                                  TRANSIENT)
-from sihd_ros.tune.objectives import run_method
 
 # numpy's and Python's own warnings fail these tests: each condition is the tool's.
 pytestmark = pytest.mark.filterwarnings('error')
@@ -63,7 +64,14 @@ def test_measured_reference_reads_the_velocity_field(bag_factory, tmp_path) -> N
     assert 0.5e-3 < np.std(error) < 2e-3
     recording = prepare(bag, '/joint_states', CONFIG, 'measured')
     assert recording.reference.kind == 'measured'
-    assert set(recording.reference.values) == {'velocity'}
+    # The drive's velocity, and the smoother's acceleration (with its own error) beside it.
+    reference = recording.reference
+    np.testing.assert_array_equal(reference.values['velocity'],
+                                  states.motor_velocities / CONFIG.gear_ratio)
+    assert set(reference.values) == {'velocity', 'acceleration'}
+    assert set(reference.own_error) == {'acceleration'}
+    assert quantity_sources(reference.kind) == {'velocity': 'measured',
+                                                'acceleration': 'smoother'}
     # Back and forth every 0.4 s: never 2 s at rest, so the noise is the roughness.
     assert recording.reference.noise_kind == 'roughness'
 

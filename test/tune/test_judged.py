@@ -53,7 +53,7 @@ def test_the_default_tuner_judges_the_acceleration_beside_a_drive_velocity(drive
     assert [q['quantity'] for q in report['quantities']] == ['velocity', 'acceleration']
     assert report['judged_every_change'] is True
     # report.md and tuned.yaml's header say how the acceleration was treated.
-    said = f"acceleration: {treatment.treatment}"
+    said = f'acceleration: {treatment.treatment}'
     assert said in markdown(outcome.report)
     assert f'# {said}' in tuned_yaml(CONFIG, outcome.written, outcome.params['kalman'],
                                      outcome.report)

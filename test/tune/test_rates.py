@@ -13,8 +13,8 @@ import pytest
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.settings import load_config
 from sihd_ros.tune.choices import ALL
-from sihd_ros.tune.cli import main
 from sihd_ros.tune.choose import decide
+from sihd_ros.tune.cli import main
 from sihd_ros.tune.objectives import evaluate, normalised_smoothing
 from sihd_ros.tune.recording import part, prepare
 from sihd_ros.tune.rules import held_out_rows

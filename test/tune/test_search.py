@@ -7,9 +7,9 @@ import math
 import pytest
 
 from sihd_ros.estimation import CascadeParams
-from sihd_ros.tune.objectives import relative_error
 from sihd_ros.tune.choices import ALL
 from sihd_ros.tune.choose import choose_set
+from sihd_ros.tune.objectives import relative_error
 from sihd_ros.tune.points import pareto_front, Point
 from sihd_ros.tune.space import parse_tune, with_values
 
