@@ -1,6 +1,5 @@
-"""Every choice the tuner makes, in one place.
+"""Every choice of what a tuning run writes, in one place.
 
-* :func:`choose_reference`: which reference a recording is scored against.
 * :func:`choose_set`: which finished trial of a search is the tuned set.
 * :func:`decide`: whether ``tuned.yaml`` carries it, judged on data the
   search never saw, and which of its parameters it writes as tuned
@@ -27,12 +26,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
-from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence, TYPE_CHECKING
 
 from sihd_ros.analysis.quantities import cell, json_number, QUANTITIES
-from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
-from sihd_ros.messages.names import GROUND_TRUTH
 from sihd_ros.tune.methods import ESTIMATOR_METHODS, LABELS
 from sihd_ros.tune.objectives import evaluate, relative_error
 from sihd_ros.tune.points import Point
@@ -41,24 +37,8 @@ if TYPE_CHECKING:
     from sihd_ros.tune.compare import BagResult
     from sihd_ros.tune.recording import Recording
 
-__all__ = ['choose_estimator', 'choose_reference', 'choose_set', 'decide', 'Decision',
+__all__ = ['choose_estimator', 'choose_set', 'decide', 'Decision',
            'DEFAULT_CHOICE', 'EstimatorChoice']
-
-
-def choose_reference(asked: str, path: Path, states: JointStates,
-                     truth: Optional[GroundTruth]) -> str:
-    """Resolve ``auto`` and check the asked reference exists; BagError names the bag."""
-    if asked == 'truth' and truth is None:
-        raise BagError(f'{path}: --reference truth, but the bag has no {GROUND_TRUTH} '
-                       'with every joint')
-    if asked == 'measured' and states.motor_velocities is None:
-        raise BagError(f'{path}: --reference measured, but no JointState message has '
-                       'a velocity field (the driver does not fill it)')
-    if asked != 'auto':
-        return asked
-    if truth is not None:
-        return 'truth'
-    return 'measured' if states.motor_velocities is not None else 'smoother'
 
 
 def choose_set(candidates: Sequence[Point], quantities: Sequence[str], margin: float = 0.0

@@ -31,9 +31,8 @@ from sihd_ros.messages.names import GROUND_TRUTH
 from sihd_ros.report_warnings import JOINT_ABSENT, ReportWarning
 from sihd_ros.settings import EstimatorConfig
 from sihd_ros.tune.choices import DIOP_SPAN, HOLDOUT_SHARE
-from sihd_ros.tune.choose import choose_reference
 from sihd_ros.tune.noise import noise_of
-from sihd_ros.tune.reference import reference_values
+from sihd_ros.tune.reference import choose_reference, reference_values
 from sihd_ros.tune.rules import median_step, noise_kind_of, Reference, reference_rules
 from sihd_ros.tune.usability import JointInput, motion_checks, steady_checks, Usability
 

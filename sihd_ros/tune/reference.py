@@ -1,4 +1,6 @@
-"""The reference values of each kind: truth, a drive's measured velocity, the smoother, Diop.
+"""The reference of each kind: truth, a drive's measured velocity, the smoother, Diop.
+
+:func:`choose_reference` resolves ``--reference auto`` to the first a bag has.
 
 The smoother takes the samples as the estimators do (angles, steps,
 resets). Diop is fit as the replay fits it. The scoring rules applied to the
@@ -8,6 +10,7 @@ values are :mod:`sihd_ros.tune.rules`'.
 from __future__ import annotations
 
 import functools
+from pathlib import Path
 from typing import Optional
 
 import numpy as np
@@ -19,13 +22,14 @@ from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.analysis.sampling import advancing_clock, Sampling
 from sihd_ros.analysis.smoother import smooth
 from sihd_ros.analysis.windows import diop_window
-from sihd_ros.bags.reader import GroundTruth, JointStates
+from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
+from sihd_ros.messages.names import GROUND_TRUTH
 from sihd_ros.settings import EstimatorConfig
 from sihd_ros.tune.choices import DIOP_SPAN, HOLDOUT_SHARE
 from sihd_ros.tune.rules import Curves, Reference, reference_rules, ReferenceValues
 
-__all__ = ['build_reference', 'DIOP_DEGREE', 'quantity_sources', 'reference_values',
-           'SOURCES']
+__all__ = ['build_reference', 'choose_reference', 'DIOP_DEGREE', 'quantity_sources',
+           'reference_values', 'SOURCES']
 
 
 #: Per reference kind, the quantities taken from another one: a drive's velocity has
@@ -33,6 +37,22 @@ __all__ = ['build_reference', 'DIOP_DEGREE', 'quantity_sources', 'reference_valu
 SOURCES = {'measured': {'acceleration': 'smoother'}}
 #: Diop et al. reference: the replay's degree (the paper's; the span: ``DIOP_SPAN``).
 DIOP_DEGREE = diop_settings.DIOP_DEGREE
+
+
+def choose_reference(asked: str, path: Path, states: JointStates,
+                     truth: Optional[GroundTruth]) -> str:
+    """Resolve ``auto`` and check the asked reference exists; BagError names the bag."""
+    if asked == 'truth' and truth is None:
+        raise BagError(f'{path}: --reference truth, but the bag has no {GROUND_TRUTH} '
+                       'with every joint')
+    if asked == 'measured' and states.motor_velocities is None:
+        raise BagError(f'{path}: --reference measured, but no JointState message has '
+                       'a velocity field (the driver does not fill it)')
+    if asked != 'auto':
+        return asked
+    if truth is not None:
+        return 'truth'
+    return 'measured' if states.motor_velocities is not None else 'smoother'
 
 
 def reference_values(kind: str, states: JointStates, truth: Optional[GroundTruth],

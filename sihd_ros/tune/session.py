@@ -23,7 +23,7 @@ from sihd_ros.bags.reader import BagError
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
-from sihd_ros.report_warnings import MAX_OVERSHOOT_UNUSED, ReportWarning
+from sihd_ros.report_warnings import CHANGED_NOT_JUDGED, MAX_OVERSHOOT_UNUSED, ReportWarning
 from sihd_ros.settings import EstimatorConfig
 from sihd_ros.tune.choices import OBJECTIVES, TuneOptions
 from sihd_ros.tune.choose import choose_estimator, choose_set, decide, Decision, EstimatorChoice
@@ -218,8 +218,13 @@ def _report_setup(options: TuneOptions, kinds: Sequence[str], quantities: tuple[
 
 
 def _flags(options: TuneOptions, results: Sequence[BagResult], decision: Decision,
-           searched: Sequence[Recording]) -> list[ReportWarning]:
+           searched: Sequence[Recording], judgement: Judgement) -> list[ReportWarning]:
     flagged = warnings_of(results, decision)
+    unjudged = [q for q in judgement.changed_quantities if q not in judgement.judged_quantities]
+    if decision.judged and not decision.unjudged and unjudged:  # the Kalman filter, written
+        flagged.insert(0, ReportWarning(CHANGED_NOT_JUDGED, (
+            f'the written set changes {", ".join(unjudged)}, which the held-out check did '
+            'not judge (the objective does not score it)')))
     if options.max_overshoot is not None and not any(r.reference.step_rows.size
                                                      for r in searched):
         flagged.insert(0, ReportWarning(MAX_OVERSHOOT_UNUSED, 'the reference has no step, so '
@@ -281,7 +286,7 @@ def tune(options: TuneOptions, config: EstimatorConfig,
     fronts = {m: pareto_front(p) for m, p in every.items()}
     report = build_report(_report_setup(options, kinds, quantities, names), params, chosen, fronts,
                           {m: len(p) for m, p in every.items()}, results,
-                          _flags(options, results, decision, searched), paper, decision,
+                          _flags(options, results, decision, searched, judgement), paper, decision,
                           choice, judgement)
     return Outcome(config, params, written, report, every, fronts, chosen,
                    _paper_point(tasks[0], paper), results, choice, judgement)
