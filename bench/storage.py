@@ -21,9 +21,9 @@ from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.settings import load_config
 from sihd_ros.tune import recording as data
 from sihd_ros.tune import storage, trial
-from sihd_ros.tune.workers import run_workers
 from sihd_ros.tune.choices import ALL
 from sihd_ros.tune.objectives import angle_variance, evaluate
+from sihd_ros.tune.workers import run_workers
 
 ROOT = Path(__file__).resolve().parent.parent
 #: Trials of each study (a default sihd_tune run has 200).

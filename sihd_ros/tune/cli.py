@@ -37,7 +37,8 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     add_topic_option(parser)
     add_joint_options(parser)
     parser.add_argument('--reference', choices=REFERENCES, default='auto',
-                        help='truth (/craft/ground_truth), measured (JointState velocity), '
+                        help='truth (/craft/ground_truth), measured (JointState velocity; the '
+                        "smoother's acceleration beside it), "
                         'smoother (RTS, noise fit to the bag), diop (centred Diop et al., '
                         '--diop-span); auto: truth, else measured, else smoother')
     parser.add_argument('--diop-span', type=float, default=TuneOptions.diop_span,
@@ -48,8 +49,9 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         '(%(default)s: the third of every four blocks of about 5 s); the '
                         'tuned set is written only if it beats eq. 32 there; 0: none')
     parser.add_argument('--objective', choices=sorted(OBJECTIVES), default=None,
-                        help='quantities of the error (default: both, velocity when the '
-                        'reference has no acceleration)')
+                        help='quantities of the error (default: both); a --tune name '
+                        'that moves only a quantity it does not score (stage 2 under '
+                        'velocity) keeps its base value')
     parser.add_argument('--tune', default='all',
                         help='comma-separated names to tune, or all (%(default)s: '
                         f'{",".join(ALL)})')
