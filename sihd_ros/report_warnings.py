@@ -41,6 +41,14 @@ FEW_UPDATES = 'few_updates'
 NO_REFERENCE = 'no_reference'
 # The angle noise (the Kalman baseline's r) came from the encoder resolution.
 ANGLE_NOISE_FROM_RESOLUTION = 'angle_noise_from_resolution'
+# The tuner's verdicts (``sihd_ros.tune``).
+NOT_VALIDATED = 'not_validated'
+TUNED_NOT_BETTER = 'tuned_not_better'
+CHANGED_NOT_JUDGED = 'changed_not_judged'
+MAX_OVERSHOOT_UNUSED = 'max_overshoot_unused'
+ROUGHNESS_NOISE = 'roughness_noise'
+DIOP_REFERENCE = 'diop_reference'
+NO_INSIDE_SHARE = 'no_inside_share'
 
 #: What each code means (the documentation of the codes; a test checks every one is here).
 CODES = {
@@ -64,6 +72,18 @@ CODES = {
     NO_REFERENCE: 'the tuner leaves out a joint without a reference value',
     ANGLE_NOISE_FROM_RESOLUTION: "the Kalman filter's angle noise came from the encoder "
                                  'resolution, not from a measured noise',
+    NOT_VALIDATED: 'nothing was held out and no --validate bag given: the tuned set was '
+                   'judged on the data that shaped it',
+    TUNED_NOT_BETTER: 'the tuned set did not beat the base set in every judged quantity on '
+                      'held-out data: tuned.yaml keeps the base set',
+    CHANGED_NOT_JUDGED: 'the tuned set changes a quantity the held-out references do not '
+                        'hold: tuned.yaml keeps the base set',
+    MAX_OVERSHOOT_UNUSED: '--max-overshoot was given but the reference has no step to limit',
+    ROUGHNESS_NOISE: 'too little rest: the noise figure is a roughness of the motion instead',
+    DIOP_REFERENCE: "scored against Diop et al.'s observer, which smooths and lags: the "
+                    'errors are relative to it, not to the truth',
+    NO_INSIDE_SHARE: 'no inside-domain share: the estimator never stepped beyond its '
+                     'initialising samples',
 }
 
 
@@ -86,8 +106,9 @@ class ReportWarning:
         return {'code': self.code, 'message': self.message, 'where': self.where}
 
     def __str__(self) -> str:
-        """``code: message``."""
-        return f'{self.code}: {self.message}'
+        """``where: code: message`` (``code: message`` for the whole run)."""
+        return (f'{self.code}: {self.message}' if self.where is None
+                else f'{self.where}: {self.code}: {self.message}')
 
 
 def joints_where(names: Sequence[str]) -> str:
@@ -110,5 +131,6 @@ def print_warnings(program: str, warnings: Iterable[ReportWarning],
 def markdown_lines(warnings: Iterable[ReportWarning], heading: str = '## Warnings'
                    ) -> list[str]:
     """Return a Markdown section listing the warnings under ``heading`` (or no lines)."""
-    items = [f'- **{w.code}**: {w.message}' for w in warnings]
+    items = [f'- **{w.code}**: ' + (f'{w.where}: ' if w.where else '') + w.message
+             for w in warnings]
     return [heading, '', *items, ''] if items else []

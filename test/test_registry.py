@@ -16,7 +16,7 @@ from sihd_ros.estimator import WinchEstimator
 from sihd_ros.registry import DEFAULT, estimator_of, ESTIMATORS, KALMAN, NAMES, SIHD2
 from sihd_ros.replay.methods import LABELS
 from sihd_ros.settings import BY_NAME, EstimatorConfig, SETTINGS
-from sihd_ros.tune.search import KALMAN_SPACE, SIHD_SPACE
+from sihd_ros.tune.space import KALMAN_SPACE, SIHD_SPACE
 
 PACKAGE = Path(__file__).resolve().parent.parent / 'sihd_ros'
 

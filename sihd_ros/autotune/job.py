@@ -142,8 +142,10 @@ def _tune(job: TuningJob) -> TuningResult:
         for name in OUTPUT_FILES:
             with atomic_output(job.output / name, force=True) as staged:
                 shutil.copyfile(Path(scratch) / 'out' / name, staged)
-    better, ratio = verdict(outcome.report, outcome.choice.estimator)
-    judged = tuple(outcome.report['quantities']) if ratio is not None else ()
+    better, ratio = verdict(outcome.report.as_json(), outcome.choice.estimator)
+    # The node never switches to a set the tuner did not judge in every quantity it changes.
+    better = better and outcome.judged_every_change
+    judged = outcome.judged_quantities
     return TuningResult(estimator=outcome.choice.estimator, better=better, ratio=ratio,
                         judged=judged, seconds=time.monotonic() - began)
 

@@ -41,7 +41,7 @@ def readiness(stamps_ns: np.ndarray, angles: np.ndarray, names: tuple[str, ...]
     """Apply the angle-only usability rules to a window (stamps and (T, J) angles)."""
     # The tuner's modules load here, in a node that tunes, not in every node.
     from sihd_ros.estimation.noise import angle_noise, without_repeats
-    from sihd_ros.tune.data import TRANSIENT
+    from sihd_ros.tune.rules import TRANSIENT
     from sihd_ros.tune.usability import MIN_SCORED, MIN_UPDATES, MOTION_SIGMAS
     seconds = (stamps_ns - stamps_ns[0]) * 1e-9 if stamps_ns.size else np.zeros(0)
     scored = seconds >= TRANSIENT

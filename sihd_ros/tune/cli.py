@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 import sys
-from typing import Any, Optional, Sequence
+from typing import Optional, Sequence, TYPE_CHECKING
 
 # Light imports only: ``--help`` and the argument checks load no numpy, numba or rosbags.
 from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.options import add_joint_options, add_topic_option, setting_overrides
 from sihd_ros.registry import DEFAULT, NAMES
 from sihd_ros.tune.choices import ALL, OBJECTIVES, REFERENCES, TuneOptions
+
+if TYPE_CHECKING:  # numpy and more: imported when tuning
+    from sihd_ros.tune.report import TuneReport
 
 #: ``--estimator``: the node's ``estimator`` values, or ``best``.
 ESTIMATOR_CHOICES = (*NAMES, 'best')
@@ -33,7 +37,8 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     add_topic_option(parser)
     add_joint_options(parser)
     parser.add_argument('--reference', choices=REFERENCES, default='auto',
-                        help='truth (/craft/ground_truth), measured (JointState velocity), '
+                        help='truth (/craft/ground_truth), measured (JointState velocity; the '
+                        "smoother's acceleration beside it), "
                         'smoother (RTS, noise fit to the bag), diop (centred Diop et al., '
                         '--diop-span); auto: truth, else measured, else smoother')
     parser.add_argument('--diop-span', type=float, default=TuneOptions.diop_span,
@@ -44,8 +49,9 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
                         '(%(default)s: the third of every four blocks of about 5 s); the '
                         'tuned set is written only if it beats eq. 32 there; 0: none')
     parser.add_argument('--objective', choices=sorted(OBJECTIVES), default=None,
-                        help='quantities of the error (default: both, velocity when the '
-                        'reference has no acceleration)')
+                        help='quantities of the error (default: both); a --tune name '
+                        'that moves only a quantity it does not score (stage 2 under '
+                        'velocity) keeps its base value')
     parser.add_argument('--tune', default='all',
                         help='comma-separated names to tune, or all (%(default)s: '
                         f'{",".join(ALL)})')
@@ -86,8 +92,9 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
 
 def _check(args: argparse.Namespace) -> tuple[str, ...]:
     """Refuse bad options before any work; returns the tuned names."""
-    from sihd_ros.tune import search
-    names = search.parse_tune(args.tune)
+    from sihd_ros.tune.space import parse_tune
+    from sihd_ros.tune.storage import import_optuna, StorageSpec
+    names = parse_tune(args.tune)
     if args.trials < 1:
         raise ValueError(f'--trials {args.trials} must be >= 1')
     if args.jobs < 1:
@@ -102,8 +109,8 @@ def _check(args: argparse.Namespace) -> tuple[str, ...]:
         raise ValueError(f'--holdout {args.holdout:g} must be in [0, 0.5]')
     if not args.diop_span > 0:
         raise ValueError(f'--diop-span {args.diop_span:g} must be > 0')
-    search.import_optuna()
-    search.StorageSpec(url=args.storage).check()
+    import_optuna()
+    StorageSpec(url=args.storage).check()
     return names
 
 
@@ -121,6 +128,7 @@ def options_of(args: argparse.Namespace, names: tuple[str, ...]) -> TuneOptions:
 def run(args: argparse.Namespace) -> Path:
     """Tune and write every output; returns the output directory."""
     from sihd_ros.output import atomic_output
+    from sihd_ros.progress import progress_bar
     from sihd_ros.settings import load_config
     from sihd_ros.tune.session import tune, write_outputs
 
@@ -132,29 +140,52 @@ def run(args: argparse.Namespace) -> Path:
     for name in unknown:
         print(f'sihd_tune: warning: {args.params}: {name} is not a sihd_node parameter '
               '(ignored)', file=sys.stderr)
+    _log_to_stderr()
     with atomic_output(args.out, args.force) as staging:
-        outcome = tune(options, config)
+        outcome = tune(options, config, progress_bar)
         write_outputs(outcome, staging, options.min_smoothing, not args.no_plots)
     _print_summary(outcome.report, args.out, not args.no_plots)
     out: Path = args.out
     return out
 
 
-def _print_summary(report: dict[str, Any], out: Path, figures: bool) -> None:
+def _print_summary(report: TuneReport, out: Path, figures: bool) -> None:
     """Print each bag's steady errors and smoothing ratios of the three methods."""
-    for bag in report['bags']:
-        print(f'{bag["bag"]} ({bag["role"]}, {bag["reference"]}):')
-        for method, s in bag['summary'].items():
+    from sihd_ros.report_warnings import print_warnings
+    for bag in report.bags:
+        print(f'{bag.bag} ({bag.role}, {bag.reference}):')
+        for method, s in bag.summary.items():
             cells = [f'{k[0]} steady RMSE {s[f"{k}_steady_rmse"]:.3g} smoothing '
                      f'{_whole(s.get(f"{k}_smoothing"))}' for k in QUANTITIES
                      if s.get(f'{k}_steady_rmse') is not None]
             print(f'  {method:7s} ' + '; '.join(cells))
-    for warning in report['warnings']:
-        print(f'sihd_tune: warning: {warning}', file=sys.stderr)
-    estimator = report['estimator']
-    print(f'tuned.yaml runs estimator: {estimator["written"]} ({estimator["reason"]})')
+    print_warnings('sihd_tune', report.warnings)
+    print(f'tuned.yaml runs estimator: {report.estimator.estimator} '
+          f'({report.estimator.reason})')
+    for line in report.judgement.lines():
+        print(f'judged: {line}')
     listed = 'tuned.yaml, report.md, report.json' + (', figures/' if figures else '')
     print(f'wrote {out}/: {listed}')
+
+
+class _Stderr(logging.Handler):
+    """``sihd_tune: message``, ``sihd_tune: warning: message`` from WARNING up, on stderr.
+
+    The stream is looked up at each record: the process's stderr may be replaced.
+    """
+
+    def emit(self, record: logging.LogRecord) -> None:
+        """Print the record, prefixed with the program and, from WARNING up, the level."""
+        level = '' if record.levelno < logging.WARNING else f'{record.levelname.lower()}: '
+        print(f'sihd_tune: {level}{record.getMessage()}', file=sys.stderr)
+
+
+def _log_to_stderr() -> None:
+    """Print what :func:`~sihd_ros.tune.session.tune` logs, on stderr (once)."""
+    log = logging.getLogger('sihd_ros.tune')
+    if not any(isinstance(h, _Stderr) for h in log.handlers):
+        log.addHandler(_Stderr())
+        log.setLevel(logging.INFO)
 
 
 def _whole(value: Optional[float]) -> str:

@@ -9,9 +9,11 @@ from sihd_ros.bags.reader import BagError, read_bag
 from sihd_ros.estimation import CascadeParams, timing
 from sihd_ros.estimator import WinchEstimator
 from sihd_ros.settings import load_config
-from sihd_ros.tune.data import (moving_average, prepare, REST_FRACTION, REST_SETTLE,
-                                STEP_WINDOW, TRANSIENT)
 from sihd_ros.tune.objectives import run_method
+from sihd_ros.tune.recording import prepare
+from sihd_ros.tune.reference import quantity_sources
+from sihd_ros.tune.rules import (moving_average, REST_FRACTION, REST_SETTLE, STEP_WINDOW,
+                                 TRANSIENT)
 
 # numpy's and Python's own warnings fail these tests: each condition is the tool's.
 pytestmark = pytest.mark.filterwarnings('error')
@@ -63,7 +65,14 @@ def test_measured_reference_reads_the_velocity_field(bag_factory, tmp_path) -> N
     assert 0.5e-3 < np.std(error) < 2e-3
     recording = prepare(bag, '/joint_states', CONFIG, 'measured')
     assert recording.reference.kind == 'measured'
-    assert set(recording.reference.values) == {'velocity'}
+    # The drive's velocity, and the smoother's acceleration (with its own error) beside it.
+    reference = recording.reference
+    np.testing.assert_array_equal(reference.values['velocity'],
+                                  states.motor_velocities / CONFIG.gear_ratio)
+    assert set(reference.values) == {'velocity', 'acceleration'}
+    assert set(reference.own_error) == {'acceleration'}
+    assert quantity_sources(reference.kind) == {'velocity': 'measured',
+                                                'acceleration': 'smoother'}
     # Back and forth every 0.4 s: never 2 s at rest, so the noise is the roughness.
     assert recording.reference.noise_kind == 'roughness'
 
@@ -120,7 +129,7 @@ def test_diop_reference_follows_the_rate_and_the_stamps(case, states_bag, tmp_pa
 
 def test_step_windows_are_the_rows_within_them_sorted_or_not() -> None:
     """The one-pass windows equal a row-by-row mask, also when stamps go backwards."""
-    from sihd_ros.tune.data import _within
+    from sihd_ros.tune.rules import _within
     rng = np.random.default_rng(0)
     for trial in range(40):
         t = rng.uniform(0, 10, 300)
