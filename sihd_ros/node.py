@@ -22,16 +22,18 @@ import rclpy
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 try:
     from rclpy.experimental.events_executor import EventsExecutor
     EVENTS_EXECUTOR: Optional[Callable[..., Executor]] = EventsExecutor
 except ImportError:  # rclpy before Jazzy
     EVENTS_EXECUTOR = None
+from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import JointState
 from sihd_ros.estimation import Estimate, timing
@@ -40,6 +42,7 @@ from sihd_ros.messages import names
 from sihd_ros.messages.cdr import estimate_layouts, Layout
 from sihd_ros.messages.joint_states import JointStateDecoder
 from sihd_ros.settings import BY_NAME, EstimatorConfig, Setting, SETTINGS
+from sihd_ros.stop_signals import Interrupted, StopSignals
 from trajectory_msgs.msg import JointTrajectory
 
 #: Callback times kept for the diagnostics percentiles.
@@ -350,48 +353,60 @@ class SihdNode(Node):
         self.diagnostics_publisher.publish(array)
 
 
-def spin(node: Node) -> None:
-    """Spin until shutdown, with the C++ events executor where rclpy has it.
+def spin(node: Node, stop: StopSignals) -> None:
+    """Spin until a stop signal or shutdown, with the C++ events executor where rclpy has it.
 
-    It costs a fraction of the Python executor per message. Its ``spin()``
-    does not return on SIGINT here, so it is driven by ``spin_once`` with a
-    timeout, which lets the shutdown from the signal handler end the loop.
+    It costs a fraction of the Python executor per message. It is driven by
+    ``spin_once`` with a timeout, so that the loop sees the stop request that
+    the signal handler recorded (it raises nothing inside a callback).
     """
-    if EVENTS_EXECUTOR is None:
-        rclpy.spin(node)
-        return
-    executor = EVENTS_EXECUTOR(context=node.context)
+    executor = (EVENTS_EXECUTOR or SingleThreadedExecutor)(context=node.context)
     executor.add_node(node)
-    while node.context.ok():
+    stop.spinning()
+    while stop.received is None and node.context.ok():
         executor.spin_once(timeout_sec=0.1)
 
 
 def main(args: Optional[Sequence[str]] = None) -> int:
     """Run the node until SIGINT/SIGTERM; returns the exit code."""
-    rclpy.init(args=None if args is None else list(args))
-    return run()
+    stop = StopSignals().install()
+    try:
+        rclpy.init(args=None if args is None else list(args),
+                   signal_handler_options=SignalHandlerOptions.NO)
+    except Interrupted:
+        try_shutdown()
+        return 0
+    return run(stop)
 
 
-def run() -> int:
+def run(stop: StopSignals) -> int:
     """Run the node in the initialised default context, then shut it down.
 
-    ``sihd_node`` initialises rclpy before it imports this module: the DDS
+    ``sihd_node`` initialises rclpy (without its signal handlers: ``stop``
+    handles SIGINT and SIGTERM) before it imports this module: the DDS
     participant then discovers the others while numba and the kernels load.
+    Returns the exit code: 0 after a stop signal, also during start-up.
     """
     node = None
     code = 0
     try:
         node = SihdNode()
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        spin(node, stop)
+    except (Interrupted, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as error:
         print(f'sihd_node: error: {error}', file=sys.stderr)
         code = 1
     finally:
+        stop.spinning()  # a signal during the shutdown is only recorded
+        if stop.received is not None:
+            get_logger(names.NODE_NAME if node is None else node.get_name()).info(
+                f'{stop.name}: {"shutting down" if node else "stopped during start-up"}')
         if node is not None:
             node.destroy_node()
         try_shutdown()
+        sys.stdout.flush()
+        sys.stderr.flush()
     return code
 
 

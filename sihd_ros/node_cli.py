@@ -11,15 +11,14 @@ from __future__ import annotations
 
 from pathlib import Path
 import sys
-from typing import Optional, Sequence, TextIO
-
-from sihd_ros.settings import SETTINGS
+from typing import Callable, Optional, Sequence, TextIO
 
 HELP_FLAGS = ('-h', '--help')
 
 
 def usage() -> str:
     """Return the ``--help`` text: synopsis, then every parameter."""
+    from sihd_ros.settings import SETTINGS  # here: main() handles signals before numpy loads
     lines = [
         'usage: sihd_node [-h] [--ros-args [-p NAME:=VALUE] [--params-file FILE] '
         '[-r FROM:=TO] ...]',
@@ -66,16 +65,25 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if any(flag in own for flag in HELP_FLAGS):
         print(usage())
         return 0
-    import rclpy
-    from rclpy.utilities import try_shutdown
-    rclpy.init(args=None if argv is None else args)
-    log_python_warnings()
-    try:  # discovery of the other participants runs while this import loads numba
+    from sihd_ros.stop_signals import Interrupted, StopSignals
+    stop = StopSignals().install()  # before rclpy: a Ctrl-C while it loads stops cleanly
+    shutdown: Optional[Callable[[], None]] = None
+    try:
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+        from rclpy.utilities import try_shutdown
+        shutdown = try_shutdown
+        rclpy.init(args=None if argv is None else args,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        log_python_warnings()
+        # Discovery of the other participants runs while this import loads numba.
         from sihd_ros.node import run
-    except KeyboardInterrupt:
-        try_shutdown()
+    except Interrupted:
+        print(f'sihd_node: {stop.name}: stopped during start-up', file=sys.stderr)
+        if shutdown is not None:  # rclpy.init may have run
+            shutdown()
         return 0
-    return run()
+    return run(stop)
 
 
 if __name__ == '__main__':

@@ -1,0 +1,64 @@
+"""SIGINT and SIGTERM that stop ``sihd_node`` cleanly, however many arrive and whenever.
+
+Ctrl-C on ``ros2 launch`` reaches the node twice (the terminal signals the
+whole process group, and launch forwards its own). Python's handler raises
+KeyboardInterrupt wherever the main thread is: inside a callback that the C++
+events executor dispatches, that aborts the process (``pybind11::
+error_already_set``, exit -6) or ends it with a traceback (exit -2). This
+handler replaces both Python's and rclpy's (``rclpy.init`` is then called with
+``SignalHandlerOptions.NO``):
+
+- before spinning (imports, numba loading or compiling the kernels, building
+  the node), where no callback runs, the first signal raises :class:`Interrupted`
+  so that a long compile stops at once;
+- once spinning, and for every later signal, it only records the request: the
+  spin loop ends within its timeout and the node shuts down in order.
+
+No import of ROS here: the entry point installs it before importing rclpy.
+"""
+
+from __future__ import annotations
+
+import signal
+from types import FrameType
+from typing import Optional
+
+__all__ = ['Interrupted', 'StopSignals']
+
+#: The signals that stop the node.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class Interrupted(BaseException):
+    """A stop signal before the node spins (a BaseException, as KeyboardInterrupt is)."""
+
+
+class StopSignals:
+    """Records SIGINT/SIGTERM; raises :class:`Interrupted` for the first one before spinning."""
+
+    def __init__(self) -> None:
+        #: The first stop signal received, or None.
+        self.received: Optional[signal.Signals] = None
+        self._spinning = False
+
+    def install(self) -> StopSignals:
+        """Handle :data:`STOP_SIGNALS` in this process (main thread only); returns self."""
+        for number in STOP_SIGNALS:
+            signal.signal(number, self._handle)
+        return self
+
+    def spinning(self) -> None:
+        """From now on callbacks may run: signals are only recorded."""
+        self._spinning = True
+
+    @property
+    def name(self) -> str:
+        """Name of the signal received (``SIGINT``), or ``''``."""
+        return '' if self.received is None else self.received.name
+
+    def _handle(self, number: int, frame: Optional[FrameType]) -> None:
+        first = self.received is None
+        if first:
+            self.received = signal.Signals(number)
+        if first and not self._spinning:
+            raise Interrupted(self.name)
