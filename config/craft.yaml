@@ -31,4 +31,5 @@
     qos_reliability: best_effort   # receives from reliable and best-effort publishers
     qos_depth: 1000                # 1 s at 1 kHz: rides out a stall without loss
     diagnostics_period: 1.0
+    hardware_id: craft_winches     # in /diagnostics (empty: the node name)
     stall_timeout: 0.1

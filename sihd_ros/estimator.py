@@ -229,6 +229,16 @@ class WinchEstimator:
         self.clock.configure(config.sample_period, config.max_gap, config.skip_stale)
         return Restart.FILTER if restart else Restart.NONE
 
+    def reset(self) -> None:
+        """Restart every joint's filter from its next sample (after homing, say).
+
+        The same restart as another estimator's (:attr:`Restart.FILTER`): the
+        next sample of each joint is classified as a first one; the joints and
+        counters stay.
+        """
+        self.filter = self.method.build(self._config, len(self._config.joint_names))
+        self.clock.state.has_last[:] = False
+
     def process(self, stamps_ns: np.ndarray, motor_angles: np.ndarray) -> Result:
         """Estimate a block of messages.
 

@@ -21,7 +21,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 import rclpy
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import InvalidParameterTypeException, ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 try:
     from rclpy.experimental.events_executor import EventsExecutor
@@ -37,12 +37,15 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import JointState
 from sihd_ros.estimation import Estimate, timing
-from sihd_ros.estimator import Restart, WinchEstimator
+from sihd_ros.estimator import NO_CONFIGURED_JOINT, Restart, WinchEstimator
 from sihd_ros.messages import names
 from sihd_ros.messages.cdr import estimate_layouts, Layout
 from sihd_ros.messages.joint_states import JointStateDecoder
-from sihd_ros.settings import BY_NAME, EstimatorConfig, Setting, SETTINGS
+from sihd_ros.ros_args import given_parameter_names
+from sihd_ros.settings import (BY_NAME, closest_setting, EstimatorConfig, Setting, SETTINGS,
+                               unknown_names)
 from sihd_ros.stop_signals import Interrupted, StopSignals
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 #: Callback times kept for the diagnostics percentiles.
@@ -56,6 +59,23 @@ OUTPUT_DEPTH = 1000
 START_UP_ONLY = ('qos_reliability', 'qos_depth')
 #: Seconds between two log lines about the same kind of bad input.
 LOG_THROTTLE = 5.0
+#: Seconds between two log lines saying that no input came yet.
+WAITING_LOG_PERIOD = 10.0
+#: The graph's name of the input's type.
+JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
+#: Received joint names a log line lists at most.
+NAMES_SHOWN = 20
+
+
+#: ROS parameter type of each setting's type.
+PARAMETER_TYPES = {bool: Parameter.Type.BOOL, int: Parameter.Type.INTEGER,
+                   float: Parameter.Type.DOUBLE, str: Parameter.Type.STRING,
+                   list: Parameter.Type.STRING_ARRAY}
+
+
+def parameter_type(setting: Setting) -> Parameter.Type:
+    """Return the ROS parameter type of a setting (its default's)."""
+    return PARAMETER_TYPES[type(setting.default)]
 
 
 def descriptor(setting: Setting) -> ParameterDescriptor:
@@ -64,9 +84,7 @@ def descriptor(setting: Setting) -> ParameterDescriptor:
     ROS ranges are closed intervals: open ends and the special value are
     stated in ``additional_constraints`` (the settings check enforces them).
     """
-    kind = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
-            float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
-            list: ParameterType.PARAMETER_STRING_ARRAY}[type(setting.default)]
+    kind = parameter_type(setting).value
     text = setting.description
     if setting.choices:
         text += f' ({setting.allowed})'
@@ -89,12 +107,24 @@ def descriptor(setting: Setting) -> ParameterDescriptor:
 class SihdNode(Node):
     """Estimates the configured joints from ``sensor_msgs/JointState``."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, args: Sequence[str] = (), **kwargs: Any) -> None:
+        """Declare the parameters, subscribe, publish; ``args``: the process's ROS arguments.
+
+        ``args`` (those rclpy was initialised with), ``cli_args`` and
+        ``parameter_overrides`` give the parameter names the node checks: a
+        name it does not know is warned about with the closest one.
+        """
         # Undeclared names reach _check_parameters, which refuses them with this
         # node's name; rclpy's own parameters (use_sim_time, ...) are accepted.
         super().__init__(names.NODE_NAME, allow_undeclared_parameters=True, **kwargs)
         for setting in SETTINGS:
-            self.declare_parameter(setting.name, setting.default, descriptor(setting))
+            self._declare(setting)
+        self.unknown_parameters = unknown_names(
+            given_parameter_names([*args, *(kwargs.get('cli_args') or ())],
+                                  self.get_fully_qualified_name())
+            + [p.name for p in kwargs.get('parameter_overrides') or ()])
+        for unknown in self.unknown_parameters:
+            self.get_logger().warn(str(unknown))
         # get_parameter_or: an empty YAML list (joint_names: []) leaves the parameter unset.
         self.values = {s.name: s.check(self.get_parameter_or(s.name).value) for s in SETTINGS}
         self.estimator = WinchEstimator(EstimatorConfig.from_values(self.values))
@@ -102,6 +132,7 @@ class SihdNode(Node):
         #: Output layouts by (joints used, frame id).
         self._layouts: dict[tuple[bytes, str], tuple[Layout, Layout]] = {}
         self._rejected_logged = 0  # bad-input count at the last log line
+        self.add_pre_set_parameters_callback(self._coerce_parameters)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
@@ -115,6 +146,7 @@ class SihdNode(Node):
             JointTrajectory, f'~/{names.ESTIMATES}', OUTPUT_DEPTH)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            10)
+        self.reset_service = self.create_service(Trigger, '~/reset', self._on_reset)
         # Raw CDR in and out: the fixed layouts are read and written with numpy,
         # which costs a fraction of rclpy's message conversion at 1 kHz.
         self.subscription = self.create_subscription(
@@ -136,13 +168,55 @@ class SihdNode(Node):
         # After subscribing: DDS matches the endpoints while the kernels load from
         # numba's cache; samples arriving meanwhile wait in the input queue.
         WinchEstimator.warm_up(self.estimator.config.estimator)
+        joints = self.estimator.joint_names
+        what = f'{len(joints)} joints' if joints else 'every joint of the first message'
         self.get_logger().info(
-            f'estimating {len(self.estimator.joint_names)} joints with '
-            f'{self.estimator.method.label} from {self.subscription.topic_name} '
+            f'estimating {what} with {self.estimator.method.label} from {self.subscription.topic_name} '
             f'({self.values["qos_reliability"]}), gear ratio '
             f'{self.estimator.config.gear_ratio:g}')
 
     # Parameters -------------------------------------------------------------
+
+    def _declare(self, setting: Setting) -> None:
+        """Declare a setting's parameter; an override of another type is read as the setting's.
+
+        rclpy refuses an override of another type than the default's
+        (``-p gear_ratio:=1`` is an integer): it is then read with dynamic
+        typing, converted where it means one value (:meth:`Setting.coerce`, said in
+        the log), and the parameter declared again with the setting's type.
+        """
+        try:
+            self.declare_parameter(setting.name, setting.default, descriptor(setting))
+            return
+        except InvalidParameterTypeException as error:
+            refusal = str(error)
+        given = self.declare_parameter(setting.name, setting.default,
+                                       ParameterDescriptor(dynamic_typing=True)).value
+        self.undeclare_parameter(setting.name)
+        value, note = setting.coerce(given)
+        if note is None:
+            raise ValueError(refusal)
+        self.get_logger().info(note)
+        self.declare_parameter(setting.name, value, descriptor(setting), ignore_override=True)
+
+    def _coerce_parameters(self, parameters: Sequence[Parameter]) -> list[Parameter]:
+        """Before rclpy checks the types: a value of another type that means one is converted.
+
+        ``ros2 param set … gear_ratio 1`` (an integer), ``joint_names "[]"`` (an
+        empty bool array), ``ros2 param load`` of a dump with ``1e-08`` (a string).
+        Each conversion is logged; anything else reaches the checks unchanged.
+        """
+        converted = []
+        for parameter in parameters:
+            setting = BY_NAME.get(parameter.name)
+            kind = None if setting is None else parameter_type(setting)
+            if setting is not None and parameter.type_ not in (kind, Parameter.Type.NOT_SET):
+                value, note = setting.coerce(parameter.value)
+                if note is not None:
+                    self.get_logger().info(note)
+                    parameter = Parameter(parameter.name, kind, value)
+            converted.append(parameter)
+        return converted
 
     def _check_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
         """Refuse a change, with the reason, unless the whole new set is valid."""
@@ -153,8 +227,10 @@ class SihdNode(Node):
                 if setting is None:
                     if self.has_parameter(parameter.name):
                         continue  # declared by rclpy itself (use_sim_time, ...)
+                    closest = closest_setting(parameter.name)
+                    hint = f'; did you mean {closest}?' if closest else ''
                     raise ValueError(f'{parameter.name} is not a parameter of '
-                                     f'{self.get_fully_qualified_name()}')
+                                     f'{self.get_fully_qualified_name()}{hint}')
                 values[parameter.name] = setting.check(parameter.value)
                 if parameter.name in START_UP_ONLY and (
                         values[parameter.name] != self.values[parameter.name]):
@@ -194,10 +270,23 @@ class SihdNode(Node):
             reason = f'estimator {before} -> {self.estimator.method.label}'
         else:
             reason = f'new {before} parameters'
+        self._note_reinitialised(reason)
+        self._period_start = self._snapshot()
+
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response
+                  ) -> Trigger.Response:
+        """``~/reset``: every joint's filter restarts from its next sample."""
+        self.estimator.reset()
+        self._note_reinitialised('~/reset')
+        response.success = True
+        response.message = self._reinitialised or ''
+        return response
+
+    def _note_reinitialised(self, reason: str) -> None:
+        """Count a re-initialisation of every joint, log it, say it in the next diagnostics."""
         self.reinitialisations += 1
         self._reinitialised = f'every joint re-initialised ({reason})'
         self.get_logger().info(f'{self._reinitialised}: each starts from its next sample')
-        self._period_start = self._snapshot()
 
     # Input ------------------------------------------------------------------
 
@@ -238,6 +327,9 @@ class SihdNode(Node):
         """Log the bad-input counts by reason, at most once per LOG_THROTTLE s."""
         counts = ', '.join(f'{count} {reason}'
                            for reason, count in sorted(self.decoder.rejected.items()))
+        if self.decoder.rejected[NO_CONFIGURED_JOINT]:
+            counts += (f' (received joint names: {list(self.decoder.names_seen)[:NAMES_SHOWN]};'
+                       f' joint_names: {list(self.estimator.joint_names)})')
         if self.get_logger().warn(f'bad JointState input skipped, so far: {counts}',
                                   throttle_duration_sec=LOG_THROTTLE):
             self._rejected_logged = self.decoder.rejected.total()
@@ -293,6 +385,22 @@ class SihdNode(Node):
                 None if cascade is None else cascade.inside_count.copy(),
                 self.estimator.status_count.copy())
 
+    def _waiting(self) -> str:
+        """Say what the node waits for: its resolved input topic, and the JointState topics."""
+        own = (self.subscription.topic_name, self.states_publisher.topic_name)
+        topics = [name for name, types in self.get_topic_names_and_types()
+                  if JOINT_STATE_TYPE in types and name not in own]
+        topic = self.subscription.topic_name
+        publishers = self.count_publishers(topic)
+        text = (f'waiting for {topic} (no message yet'
+                f'{f" from its {publishers} publisher(s): QoS?" if publishers else ""}); '
+                f'JointState topics on the graph: {", ".join(topics) if topics else "none"}')
+        if topics:
+            text += f' (remap with --ros-args -r {names.INPUT}:={topics[0]})'
+        # Not at once: the source may simply start after the node.
+        self.get_logger().warn(text, throttle_duration_sec=WAITING_LOG_PERIOD, skip_first=True)
+        return text
+
     def _publish_diagnostics(self) -> None:
         if self.decoder.rejected.total() != self._rejected_logged:
             self._log_bad_input()  # the counts a throttled burst left unsaid
@@ -306,7 +414,7 @@ class SihdNode(Node):
         silence = None if self.last_input is None else now - self.last_input
         level, text = DiagnosticStatus.OK, 'estimating'
         if silence is None:
-            level, text = DiagnosticStatus.WARN, 'waiting for joint_states'
+            level, text = DiagnosticStatus.WARN, self._waiting()
         elif silence > self.values['stall_timeout']:
             level, text = DiagnosticStatus.WARN, f'input stalled for {silence:.2f} s'
         if period_received and period_rejected / period_received > REJECTED_ERROR_SHARE:
@@ -315,11 +423,15 @@ class SihdNode(Node):
         if self._reinitialised is not None:  # since the last report
             text = f'{text}; {self._reinitialised}'
             self._reinitialised = None
+        if self.unknown_parameters:  # given at start-up, ignored: the user's intent is not met
+            level = max(level, DiagnosticStatus.WARN)
+            text = f'{text}; {"; ".join(map(str, self.unknown_parameters))}'
         times = self.callback_times[:min(self.callbacks, TIMING_WINDOW)] / 1e3
         estimator = self.estimator.config.estimator
         values = {
             'estimator': estimator,
             'reinitialisations': self.reinitialisations,
+            'unknown_parameters': ', '.join(u.name for u in self.unknown_parameters),
             'input_rate_hz': period_received / elapsed,
             'messages_received': self.received,
             'messages_accepted': self.accepted_messages,
@@ -345,7 +457,7 @@ class SihdNode(Node):
                         share[j, stage])
         status = DiagnosticStatus(
             level=level, name=f'{self.get_name()}: estimator',
-            hardware_id='craft_winches', message=text,
+            hardware_id=self.values['hardware_id'] or self.get_name(), message=text,
             values=[KeyValue(key=k, value=f'{v:.6g}' if isinstance(v, float) else str(v))
                     for k, v in values.items()])
         array = DiagnosticArray(status=[status])
@@ -370,27 +482,31 @@ def spin(node: Node, stop: StopSignals) -> None:
 def main(args: Optional[Sequence[str]] = None) -> int:
     """Run the node until SIGINT/SIGTERM; returns the exit code."""
     stop = StopSignals().install()
+    given = sys.argv if args is None else list(args)
     try:
-        rclpy.init(args=None if args is None else list(args),
-                   signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=given, signal_handler_options=SignalHandlerOptions.NO)
+        return run(stop, given)
     except Interrupted:
         try_shutdown()
         return 0
-    return run(stop)
+    finally:
+        stop.exiting()
 
 
-def run(stop: StopSignals) -> int:
+def run(stop: StopSignals, args: Sequence[str] = ()) -> int:
     """Run the node in the initialised default context, then shut it down.
 
     ``sihd_node`` initialises rclpy (without its signal handlers: ``stop``
     handles SIGINT and SIGTERM) before it imports this module: the DDS
     participant then discovers the others while numba and the kernels load.
-    Returns the exit code: 0 after a stop signal, also during start-up.
+    ``args``: the arguments rclpy was initialised with (the parameter names
+    they give are checked). Returns the exit code: 0 after a stop signal,
+    also during start-up.
     """
     node = None
     code = 0
     try:
-        node = SihdNode()
+        node = SihdNode(args=args)
         spin(node, stop)
     except (Interrupted, ExternalShutdownException):
         pass

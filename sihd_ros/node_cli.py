@@ -13,6 +13,9 @@ from pathlib import Path
 import sys
 from typing import Callable, Optional, Sequence, TextIO
 
+# Signal handling only (nothing of numpy or ROS): main() installs it first.
+from sihd_ros.stop_signals import Interrupted, StopSignals
+
 HELP_FLAGS = ('-h', '--help')
 
 
@@ -23,10 +26,11 @@ def usage() -> str:
         'usage: sihd_node [-h] [--ros-args [-p NAME:=VALUE] [--params-file FILE] '
         '[-r FROM:=TO] ...]',
         '',
-        'Velocity and acceleration of the winches, live, with SIHD-2 (or the Kalman filter: '
-        'estimator:=kalman):',
+        "Velocity and acceleration of a robot's joints, live, with SIHD-2 (or the Kalman "
+        'filter: estimator:=kalman):',
         'subscribes joint_states (sensor_msgs/JointState), publishes ~/joint_states, '
-        '~/joint_estimates and /diagnostics.',
+        '~/joint_estimates and /diagnostics; service ~/reset (std_srvs/Trigger) restarts '
+        'every joint.',
         '',
         'parameters (default; allowed values; run-time changes through ros2 param set):',
     ]
@@ -34,7 +38,10 @@ def usage() -> str:
         allowed = f'; {setting.allowed}' if setting.allowed else ''
         lines.append(f'  {setting.name} = {setting.default!r}{allowed}')
         lines.append(f'      {setting.description}')
-    lines += ['', 'The shipped config/craft.yaml sets every parameter for CRAFT; '
+    lines += ['', 'The defaults are those of the CRAFT winches (8 joints winch_1..8, gear ratio '
+              "8, the paper's eq. 32); for another robot set joint_names (or [] for every "
+              'joint) and gear_ratio (1 when positions are joint angles).',
+              'The shipped config/craft.yaml sets every parameter for CRAFT; '
               'ros2 launch sihd_ros sihd.launch.py starts the node with it.']
     return '\n'.join(lines)
 
@@ -65,16 +72,22 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if any(flag in own for flag in HELP_FLAGS):
         print(usage())
         return 0
-    from sihd_ros.stop_signals import Interrupted, StopSignals
     stop = StopSignals().install()  # before rclpy: a Ctrl-C while it loads stops cleanly
+    try:
+        return _start_and_run(stop, None if argv is None else args)
+    finally:
+        stop.exiting()
+
+
+def _start_and_run(stop: StopSignals, args: Optional[list[str]]) -> int:
+    """Initialise rclpy without its signal handlers, load the node module, run the node."""
     shutdown: Optional[Callable[[], None]] = None
     try:
         import rclpy
         from rclpy.signals import SignalHandlerOptions
         from rclpy.utilities import try_shutdown
         shutdown = try_shutdown
-        rclpy.init(args=None if argv is None else args,
-                   signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         log_python_warnings()
         # Discovery of the other participants runs while this import loads numba.
         from sihd_ros.node import run
@@ -83,7 +96,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if shutdown is not None:  # rclpy.init may have run
             shutdown()
         return 0
-    return run(stop)
+    return run(stop, sys.argv if args is None else args)
 
 
 if __name__ == '__main__':

@@ -9,9 +9,10 @@ reads them. Nothing here imports ROS or numba.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import difflib
 import math
 from pathlib import Path
-from typing import Any, Mapping, Optional, Sequence
+from typing import Any, Iterable, Mapping, Optional, Sequence
 
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.kalman_params import KalmanParams
@@ -97,6 +98,31 @@ class Setting:
                              self.low_open, self.high_open)
         return kind(number)
 
+    def coerce(self, value: Any) -> tuple[Any, Optional[str]]:
+        """Read a value given as another type than the setting's, where it means one value.
+
+        What ROS users type arrives so: ``-p gear_ratio:=1`` is an integer;
+        ``ros2 param set … joint_names "[]"`` an empty bool array; ``ros2 param
+        set … kalman.angle_variance 1e-9`` and ``ros2 param load`` of a dump with
+        ``1e-08`` a string (YAML 1.1 reads an exponent without a dot as text).
+
+        Returns:
+            The value as the setting's type and a sentence saying so; or
+            ``value`` unchanged and None where it means no single value (then
+            :meth:`check` or ROS refuses it, with the reason).
+        """
+        kind = type(self.default)
+        if kind is float and isinstance(value, (int, str)) and not isinstance(value, bool):
+            try:
+                number = float(value)
+            except ValueError:
+                return value, None
+            return number, f'{self.name}: {value!r} taken as the double {number!r}'
+        if kind is list and isinstance(value, (list, tuple)) and not value:
+            return [], (f'{self.name}: an empty list taken as no names (every joint of the '
+                        'first message)')
+        return value, None
+
 
 def _paper_setting(name: str, description: str) -> Setting:
     low, high, low_open, high_open = PAPER_RANGES[name]
@@ -124,15 +150,24 @@ SETTINGS: tuple[Setting, ...] = (
             'of the parameters below) or kalman (constant-acceleration Kalman filter, '
             'kalman.*); a change re-initialises every joint from its next sample',
             choices=ESTIMATORS),
-    _paper_setting('alpha', 'Homogeneity exponent of both stages (eq. 27)'),
-    _paper_setting('mu', 'Scaling gain of both stages'),
-    _paper_setting('lambda_1', 'Stage 1 (velocity) gain of the z1 correction'),
-    _paper_setting('lambda_2', 'Stage 1 (velocity) gain of the z2 correction'),
-    _paper_setting('theta_1', 'Stage 1 noise parameter of both projectors'),
+    _paper_setting('alpha', 'Homogeneity exponent of both stages (eq. 27); 1: a linear '
+                   'observer (the Kalman family); smaller: homogeneous corrections'),
+    _paper_setting('mu', 'Scaling gain of both stages (multiplies every lambda); larger: '
+                   'less lag, less damping'),
+    _paper_setting('lambda_1', 'Stage 1 (velocity) gain of the z1 correction; larger: its '
+                   'linear domain holds for larger errors; too small freezes the velocity'),
+    _paper_setting('lambda_2', 'Stage 1 (velocity) gain of the z2 correction; larger: less '
+                   'lag, less damping (more noise)'),
+    _paper_setting('theta_1', 'Stage 1 (velocity) noise parameter of both projectors; closer '
+                   'to 1: less lag, less damping (more noise); below about 0.5 the velocity '
+                   'freezes'),
     _paper_setting('theta_1b', 'Advanced: stage 1 noise parameter of projector N2'),
-    _paper_setting('lambda_3', 'Stage 2 (acceleration) gain of the z1 correction'),
-    _paper_setting('lambda_4', 'Stage 2 (acceleration) gain of the z2 correction'),
-    _paper_setting('theta_2', 'Stage 2 noise parameter of both projectors'),
+    _paper_setting('lambda_3', 'Stage 2 (acceleration) gain of the z1 correction; larger: '
+                   'its linear domain holds for larger errors'),
+    _paper_setting('lambda_4', 'Stage 2 (acceleration) gain of the z2 correction; larger: '
+                   'less lag, less damping (more noise)'),
+    _paper_setting('theta_2', 'Stage 2 (acceleration) noise parameter of both projectors; '
+                   'closer to 1: less lag, less damping (more noise, ringing after a stop)'),
     _paper_setting('theta_2b', 'Advanced: stage 2 noise parameter of projector N2'),
     Setting('kalman.jerk_density', KalmanParams().jerk_density, 'Kalman filter: spectral '
             'density q of the white jerk (rad²/s⁵); larger follows faster, noisier; a change '
@@ -147,6 +182,8 @@ SETTINGS: tuple[Setting, ...] = (
             100000, estimator=False),
     Setting('diagnostics_period', 1.0, 'Period (s) of the /diagnostics status',
             0.01, 3600.0, estimator=False),
+    Setting('hardware_id', '', 'hardware_id of the /diagnostics status (empty: the node '
+            'name)', estimator=False),
     Setting('stall_timeout', 0.1, 'Input silent for longer (s) makes diagnostics WARN',
             0.0, 3600.0, low_open=True, estimator=False),
 )
@@ -180,6 +217,45 @@ class EstimatorConfig:
                    float(merged['sample_period']), float(merged['max_gap']),
                    CascadeParams.paper(**paper), bool(merged['skip_stale']),
                    merged['estimator'], kalman)
+
+
+#: Parameters rclpy declares on every node (never a misspelt setting).
+ROS_OWN = ('use_sim_time', 'start_type_description_service')
+ROS_OWN_PREFIXES = ('qos_overrides.',)
+
+
+@dataclass(frozen=True)
+class UnknownName:
+    """A parameter name given to the node that is not one of its settings.
+
+    Attributes:
+        name: The name as given.
+        closest: The setting name closest to it (difflib), or None.
+    """
+
+    name: str
+    closest: Optional[str]
+
+    def __str__(self) -> str:
+        """``gear_ration is not a sihd_node parameter (ignored); did you mean gear_ratio?``."""
+        hint = f'; did you mean {self.closest}?' if self.closest else ''
+        return f'{self.name} is not a {NODE_NAME} parameter (ignored){hint}'
+
+
+def closest_setting(name: str) -> Optional[str]:
+    """Return the setting name closest to ``name`` (difflib's ratio of at least 0.6), or None."""
+    return next(iter(difflib.get_close_matches(name, list(BY_NAME), 1)), None)
+
+
+def unknown_names(names: Iterable[str]) -> list[UnknownName]:
+    """Return the names that are neither settings nor rclpy's own, each with its closest setting.
+
+    For the node's log and diagnostics, and the warnings of ``sihd_replay``
+    and ``sihd_tune`` (stderr and reports).
+    """
+    return [UnknownName(name, closest_setting(name)) for name in sorted(set(names))
+            if name not in BY_NAME and name not in ROS_OWN
+            and not name.startswith(ROS_OWN_PREFIXES)]
 
 
 def check_values(values: Mapping[str, Any]) -> dict[str, Any]:

@@ -12,7 +12,8 @@ handler replaces both Python's and rclpy's (``rclpy.init`` is then called with
   the node), where no callback runs, the first signal raises :class:`Interrupted`
   so that a long compile stops at once;
 - once spinning, and for every later signal, it only records the request: the
-  spin loop ends within its timeout and the node shuts down in order.
+  spin loop ends within its timeout and the node shuts down in order;
+- when the exit code is known, later signals are ignored (:meth:`StopSignals.exiting`).
 
 No import of ROS here: the entry point installs it before importing rclpy.
 """
@@ -50,6 +51,16 @@ class StopSignals:
     def spinning(self) -> None:
         """From now on callbacks may run: signals are only recorded."""
         self._spinning = True
+
+    def exiting(self) -> None:
+        """Ignore stop signals from now on: the process is about to exit with its code.
+
+        The interpreter's finalization gives back the default action to a signal
+        with a Python handler (not to an ignored one): a late second SIGINT would
+        then kill the process (exit -2) after it shut down cleanly.
+        """
+        for number in STOP_SIGNALS:
+            signal.signal(number, signal.SIG_IGN)
 
     @property
     def name(self) -> str:

@@ -19,7 +19,9 @@ def test_shipped_yaml_has_every_setting_at_its_default() -> None:
     values, unknown = load_parameters(ROOT / 'config' / 'craft.yaml')
     assert unknown == []
     assert set(values) == {s.name for s in SETTINGS}
-    assert all(values[s.name] == s.default for s in SETTINGS)
+    # Every value at its default, but CRAFT's name in /diagnostics.
+    assert {s.name for s in SETTINGS if values[s.name] != s.default} == {'hardware_id'}
+    assert values['hardware_id'] == 'craft_winches' and BY_NAME['hardware_id'].default == ''
     config, _ = load_config(ROOT / 'config' / 'craft.yaml')
     assert config.params == CascadeParams.paper() and config.gear_ratio == 8.0
 

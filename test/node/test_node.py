@@ -251,7 +251,7 @@ def test_rclpy_parameters_accepted_unknown_refused_with_the_real_node_name(conte
     assert results[0].successful, results[0].reason
     assert node.get_parameter('use_sim_time').value is True
     assert not results[1].successful
-    assert results[1].reason == 'alhpa is not a parameter of /craft/est2'
+    assert results[1].reason == 'alhpa is not a parameter of /craft/est2; did you mean alpha?'
     assert results[2].successful, results[2].reason  # the value in force: a no-op
     assert not results[3].successful and 'start-up' in results[3].reason
 
