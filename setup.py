@@ -17,6 +17,8 @@ setup(
         (f'share/{PACKAGE}/config', glob('config/*.yaml') + glob('config/*.xml')),
         (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
     ],
+    # sihd_node is a plain script (see it): its signal handling starts before anything loads.
+    scripts=['scripts/sihd_node'],
     python_requires='>=3.10',
     install_requires=[
         'setuptools',
@@ -75,7 +77,6 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'sihd_node = sihd_ros.node_cli:main',
             'sihd_replay = sihd_ros.replay.cli:main',
             'sihd_sim = sihd_ros.sim.cli:main',
             'sihd_play = sihd_ros.player:main',

@@ -189,13 +189,13 @@ class SihdNode(Node):
             self.declare_parameter(setting.name, setting.default, descriptor(setting))
             return
         except InvalidParameterTypeException as error:
-            refusal = str(error)
+            refusal = error
         given = self.declare_parameter(setting.name, setting.default,
                                        ParameterDescriptor(dynamic_typing=True)).value
         self.undeclare_parameter(setting.name)
         value, note = setting.coerce(given)
         if note is None:
-            raise ValueError(refusal)
+            raise refusal
         self.get_logger().info(note)
         self.declare_parameter(setting.name, value, descriptor(setting), ignore_override=True)
 
@@ -213,10 +213,18 @@ class SihdNode(Node):
             if setting is not None and parameter.type_ not in (kind, Parameter.Type.NOT_SET):
                 value, note = setting.coerce(parameter.value)
                 if note is not None:
-                    self.get_logger().info(note)
                     parameter = Parameter(parameter.name, kind, value)
+                    self._say_taken(setting, value, note)
             converted.append(parameter)
         return converted
+
+    def _say_taken(self, setting: Setting, value: Any, note: str) -> None:
+        """Log a conversion unless the value is refused anyway (the refusal then says why)."""
+        try:
+            setting.check(value)
+        except ValueError:
+            return
+        self.get_logger().info(note)
 
     def _check_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
         """Refuse a change, with the reason, unless the whole new set is valid."""
