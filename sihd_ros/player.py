@@ -147,15 +147,15 @@ def play(node: Node, bag: Path, options: PlayOptions) -> int:
     publisher = node.create_publisher(JointState, options.out_topic, qos)
     clock_publisher = (None if options.clock_rate is None else
                        node.create_publisher(Clock, '/clock', 10))
-    if options.subscribers:
-        wait_until_ready(node, publisher, options.subscribers, options.timeout)
     clock_step = math.inf if options.clock_rate is None else 1e9 / options.clock_rate
     ack_timeout = Duration(seconds=options.timeout)
-    reader = open_bag(bag)
+    reader = open_bag(bag)  # a missing or unreadable bag fails at once, not after the wait
     sent = 0
     last_clock = -math.inf
     try:
         connections = topic_connections(reader, bag, options.topic, JOINT_STATE)
+        if options.subscribers:
+            wait_until_ready(node, publisher, options.subscribers, options.timeout)
         started = time.monotonic()
         passes = (reader.messages(connections=connections) for _ in itertools.repeat(None))
         for offset, log_time, raw in timeline(passes, options):

@@ -27,6 +27,8 @@ FEW_UPDATES = 'few_updates'
 NO_REFERENCE = 'no_reference'
 # The angle noise (the Kalman baseline's r) came from the encoder resolution.
 ANGLE_NOISE_FROM_RESOLUTION = 'angle_noise_from_resolution'
+# A name in the parameter file that is no setting (a typo: the closest one is named).
+UNKNOWN_PARAMETER = 'unknown_parameter'
 
 
 @dataclass(frozen=True)

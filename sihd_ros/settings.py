@@ -18,6 +18,7 @@ from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.kalman_params import KalmanParams
 from sihd_ros.estimation.params import check_range, interval_text, PAPER_RANGES
 from sihd_ros.messages.names import NODE_NAME
+from sihd_ros.report_warnings import ReportWarning, UNKNOWN_PARAMETER
 import yaml
 
 #: θb value meaning "the same as the stage's θ" (θa).
@@ -240,6 +241,10 @@ class UnknownName:
         """``gear_ration is not a sihd_node parameter (ignored); did you mean gear_ratio?``."""
         hint = f'; did you mean {self.closest}?' if self.closest else ''
         return f'{self.name} is not a {NODE_NAME} parameter (ignored){hint}'
+
+    def warning(self, source: object) -> ReportWarning:
+        """The report warning of this name, found in ``source`` (a parameter file)."""
+        return ReportWarning(UNKNOWN_PARAMETER, f'{source}: {self}')
 
 
 def closest_setting(name: str) -> Optional[str]:

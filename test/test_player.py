@@ -50,3 +50,23 @@ def test_rate_values(text, value) -> None:
 def test_bad_rates_are_refused(text) -> None:
     with pytest.raises(argparse.ArgumentTypeError, match='factor > 0'):
         rate_value(text)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('missing', ['bag', 'topic'])
+def test_a_missing_bag_or_topic_fails_at_once_naming_it(tmp_path, missing) -> None:
+    """Before waiting (up to --timeout) for a subscriber that would never get anything."""
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    bag = tmp_path / 'no_such_bag' if missing == 'bag' else root / 'bags' / 'craft_sim'
+    started = time.monotonic()
+    result = subprocess.run([sys.executable, '-m', 'sihd_ros.player', str(bag), '--topic',
+                             '/no/such/topic', '--timeout', '60'], capture_output=True,
+                            text=True, timeout=120)
+    assert result.returncode == 1, result.stderr
+    assert time.monotonic() - started < 30.0  # not the 60 s wait
+    want = f'{bag}: no such bag' if missing == 'bag' else 'no topic /no/such/topic'
+    assert want in result.stderr and 'subscriber' not in result.stderr, result.stderr

@@ -163,3 +163,60 @@ def test_old_kalman_baseline_section_loads_with_a_note(tmp_path) -> None:
                     'kalman_baseline:\n  ros__parameters:\n    jerk: 1.0\n')
     with pytest.raises(ValueError, match='old_tuned.yaml: bad kalman_baseline section'):
         load_config(path)
+
+
+TYPOS = ('/**:\n  ros__parameters:\n    theta1: 0.99\n    gear_ration: 2.0\n'
+         '    kalman: {jerk_densty: 3}\n    use_sim_time: false\n    zzz: 1\n')
+
+
+def test_unknown_names_come_with_the_closest_setting(tmp_path) -> None:
+    from sihd_ros.report_warnings import UNKNOWN_PARAMETER
+    from sihd_ros.settings import unknown_names
+    path = tmp_path / 'typos.yaml'
+    path.write_text(TYPOS)
+    _, unknown = load_parameters(path)
+    found = unknown_names(unknown)
+    # rclpy's own use_sim_time is no typo; zzz is like nothing.
+    assert {u.name: u.closest for u in found} == {
+        'theta1': 'theta_1', 'gear_ration': 'gear_ratio',
+        'kalman.jerk_densty': 'kalman.jerk_density', 'zzz': None}
+    assert str(found[0]) == ('gear_ration is not a sihd_node parameter (ignored); '
+                             'did you mean gear_ratio?')
+    warning = found[0].warning(path)
+    assert warning.code == UNKNOWN_PARAMETER and str(path) in warning.message
+
+
+def test_replay_names_each_unknown_parameter_with_its_closest(tmp_path, capsys) -> None:
+    from sihd_ros.replay.bag import replay_config
+    path = tmp_path / 'typos.yaml'
+    path.write_text(TYPOS)
+    replay_config(path)
+    err = capsys.readouterr().err
+    for typo, name in [('theta1', 'theta_1'), ('gear_ration', 'gear_ratio'),
+                       ('kalman.jerk_densty', 'kalman.jerk_density')]:
+        assert f'{typo} is not a sihd_node parameter (ignored); did you mean {name}?' in err
+    assert 'use_sim_time' not in err
+
+
+@pytest.mark.parametrize('name, given, value', [
+    ('gear_ratio', 1, 1.0),
+    ('kalman.angle_variance', '1e-08', 1e-08),
+    ('kalman.jerk_density', ' 2E+1 ', 20.0),
+    ('max_gap', '5e-2', 0.05),
+    ('joint_names', [], []),
+    ('joint_names', (), []),
+])
+def test_values_of_another_type_that_mean_one_value_are_taken_and_said(name, given, value):
+    taken, note = BY_NAME[name].coerce(given)
+    assert taken == value and type(taken) is type(value)
+    assert note.startswith(f'{name}: ')
+    assert BY_NAME[name].check(taken) == value
+
+
+@pytest.mark.parametrize('name, given', [
+    ('gear_ratio', True), ('gear_ratio', 'fast'), ('gear_ratio', [1.0]),
+    ('joint_names', [1, 2]), ('joint_names', 'a,b'), ('qos_depth', 1.5), ('qos_depth', '10'),
+    ('skip_stale', 1), ('estimator', 1),
+])
+def test_anything_else_is_left_for_the_checks_to_refuse(name, given):
+    assert BY_NAME[name].coerce(given) == (given, None)

@@ -65,8 +65,11 @@ def read_joint_states(path: Path, topic: str, config: EstimatorConfig,
     try:
         states, truth = read_bag(path, topic, config.joint_names, truth_topic, progress)
     except NoJointsError as error:
-        if not (joints == AUTO or not config.joint_names) or not error.available:
+        if not error.available:
             raise
+        if not (joints == AUTO or not config.joint_names):
+            raise NoJointsError(f'{error}; to estimate those, give --joints auto (or '
+                                '--joints NAME,NAME,...)', error.available) from None
         notes.append(f'{path}: none of the configured joints on {topic}; estimating its '
                      f'{len(error.available)} joints: {", ".join(error.available)}')
         states, truth = read_bag(path, topic, error.available, truth_topic, progress)

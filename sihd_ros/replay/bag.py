@@ -29,7 +29,7 @@ from sihd_ros.replay.pipeline import replay, ReplayOptions
 from sihd_ros.replay.report import build_report, markdown, Report, table_1
 from sihd_ros.replay.sinks import BagSink, CsvSink, Sink
 from sihd_ros.report_warnings import print_warnings
-from sihd_ros.settings import EstimatorConfig, load_config
+from sihd_ros.settings import EstimatorConfig, load_config, unknown_names
 
 __all__ = ['BagReplay', 'default_output', 'EXPECTED_ERRORS', 'Outputs', 'print_result',
            'replay_bag', 'replay_config', 'Source', 'written_line']
@@ -107,9 +107,8 @@ def replay_config(params: Optional[Path], overrides: Sequence[tuple[str, Any]] =
     config, unknown = load_config(params, overrides, notes)
     for note in notes:
         print(f'sihd_replay: warning: {note}', file=sys.stderr)
-    for name in unknown:
-        print(f'sihd_replay: warning: {params}: {name} is not a sihd_node parameter '
-              '(ignored)', file=sys.stderr)
+    for name in unknown_names(unknown):
+        print(f'sihd_replay: warning: {params}: {name}', file=sys.stderr)
     return config
 
 

@@ -121,7 +121,7 @@ def options_of(args: argparse.Namespace, names: tuple[str, ...]) -> TuneOptions:
 def run(args: argparse.Namespace) -> Path:
     """Tune and write every output; returns the output directory."""
     from sihd_ros.output import atomic_output
-    from sihd_ros.settings import load_config
+    from sihd_ros.settings import load_config, unknown_names
     from sihd_ros.tune.session import tune, write_outputs
 
     options = options_of(args, _check(args))
@@ -129,9 +129,8 @@ def run(args: argparse.Namespace) -> Path:
     config, unknown = load_config(args.params, setting_overrides(args), notes)
     for note in notes:
         print(f'sihd_tune: warning: {note}', file=sys.stderr)
-    for name in unknown:
-        print(f'sihd_tune: warning: {args.params}: {name} is not a sihd_node parameter '
-              '(ignored)', file=sys.stderr)
+    for name in unknown_names(unknown):
+        print(f'sihd_tune: warning: {args.params}: {name}', file=sys.stderr)
     with atomic_output(args.out, args.force) as staging:
         outcome = tune(options, config)
         write_outputs(outcome, staging, options.min_smoothing, not args.no_plots)

@@ -141,6 +141,7 @@ def test_joints_and_gear_ratio_on_the_command_line(ur_bag, tmp_path, capsys) -> 
         error = capsys.readouterr().err
         assert 'no sample of the configured joints' in error
         assert 'its joints: ur_joint_0, ur_joint_1, ur_joint_2, ur_joint_3' in error
+        assert 'give --joints auto' in error
         assert not (tmp_path / 'b').exists()
 
 
