@@ -37,7 +37,8 @@
   <exec_depend>python3-rosbags-pip</exec_depend>
   <!-- The mcap library has no key of its own; mcap-ros2-support (pip) installs it as its
        dependency. Optuna (sihd_tune only) has no key either and is not declared: sihd_tune
-       says what to pip install when it is missing (README, Install). -->
+       says what to pip install when it is missing ('optuna>=5,<6', as setup.py; Ubuntu's
+       python3-optuna 3.5 is older). -->
   <exec_depend>mcap-ros2-support</exec_depend>
 
   <test_depend>ament_flake8</test_depend>

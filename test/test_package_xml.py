@@ -184,3 +184,25 @@ def test_a_stale_key_in_package_xml_is_reported(tmp_path):
         (ROOT / 'setup.py').read_text())
     assert undeclared(copy) == ['package.xml declares python3-mcap-pip, which neither '
                                 'install_requires nor a test import needs']
+
+
+def test_one_optuna_requirement_everywhere_it_is_said():
+    """setup.py's range is what sihd_tune's hint and package.xml's comment ask for."""
+    from sihd_ros.tune.search import OPTUNA_HINT
+    (requirement,) = re.findall(r"'(optuna[^']*)'", (ROOT / 'setup.py').read_text())
+    assert requirement == 'optuna>=5,<6'
+    assert f"'{requirement}'" in OPTUNA_HINT and 'python3-optuna' in OPTUNA_HINT
+    assert f"'{requirement}'" in (ROOT / 'package.xml').read_text()
+    pinned = re.search(r'^optuna==(\d+)\.', (ROOT / 'constraints.txt').read_text(), re.M)
+    assert pinned and pinned.group(1) == '5'
+
+
+def test_the_printed_commands_name_executables_the_package_installs():
+    """tuned.yaml's Load with: ros2 run sihd_ros X (colcon) and X (pip) for X installed."""
+    from sihd_ros.tune.report import LOAD_WITH
+    setup_py = (ROOT / 'setup.py').read_text()
+    installed = set(re.findall(r"'(sihd_\w+) = ", setup_py)) | {
+        Path(script).name for script in re.findall(r"'(scripts/[^']+)'", setup_py)}
+    colcon, pip = LOAD_WITH
+    assert colcon == f'ros2 run sihd_ros {pip}'
+    assert pip.split()[0] in installed and 'sihd_replay' in installed

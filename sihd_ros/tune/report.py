@@ -430,10 +430,16 @@ def tuned_yaml(config: EstimatorConfig, tuned: CascadeParams, kalman: KalmanPara
             'kalman': {field: float(getattr(kalman, field)) for field in KALMAN_NAMES.values()}}
     lines += textwrap.wrap(f'estimator: {choice.estimator}, {choice.reason}.', 97,
                            initial_indent='# ', subsequent_indent='#   ')
-    lines += ['# Load with: sihd_node --ros-args --params-file tuned.yaml, or '
-              'sihd_replay BAG --params tuned.yaml.',
+    lines += [f'# Load with: {LOAD_WITH[0]}', f'#   (pip install: {LOAD_WITH[1]});',
+              '# replay a bag with it: ros2 run sihd_ros sihd_replay BAG --params tuned.yaml',
+              '#   (pip install: sihd_replay BAG --params tuned.yaml).',
               _yaml({'/**': {'ros__parameters': node}}), '']
     return '\n'.join(lines)
+
+
+#: The commands that start the node with ``tuned.yaml``: colcon workspace, pip install.
+LOAD_WITH = ('ros2 run sihd_ros sihd_node --ros-args --params-file tuned.yaml',
+             'sihd_node --ros-args --params-file tuned.yaml')
 
 
 def _yaml(document: dict[str, Any]) -> str:

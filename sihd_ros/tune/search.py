@@ -49,7 +49,9 @@ if TYPE_CHECKING:  # Optuna is imported when a search runs
     from optuna.study import Study
     from optuna.trial import FrozenTrial, Trial
 
-OPTUNA_HINT = "sihd_tune needs Optuna: pip install 'optuna>=5,<6'"
+#: One requirement everywhere: setup.py's range (Ubuntu's python3-optuna 3.5 is older).
+OPTUNA_HINT = ("sihd_tune needs Optuna 5: python3 -m pip install 'optuna>=5,<6' (in a "
+               "virtual environment, or with --user); Ubuntu's python3-optuna (3.5) is too old")
 
 
 @dataclass(frozen=True)
