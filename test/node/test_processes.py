@@ -521,3 +521,41 @@ def test_node_prints_no_raw_python_warning_on_bad_input(recorder, states_bag, tm
     assert code == 0 and sent == n and received > 0, err
     assert 'Warning: ' not in err and 'Traceback' not in err, err
     assert 'stamps went backwards' in err
+
+
+@pytest.mark.parametrize('delay', [3.0, 6.0, 10.0])
+def test_ctrl_c_on_ros2_launch_finishes_cleanly(colcon_install, tmp_path, delay):
+    """Where ros2 launch is installed: Ctrl-C as a terminal sends it, while 1 kHz flows.
+
+    The terminal signals the whole foreground process group (ros2 launch and the
+    node), then launch forwards its own SIGINT: the node gets two.
+    """
+    import shutil
+    import time
+    ros2 = shutil.which('ros2')
+    if ros2 is None:
+        pytest.skip('ros2 (ros2cli) is not installed: not on PyPI')
+    pytest.importorskip('launch.actions', reason='launch is not installed (not on PyPI)')
+    pytest.importorskip('ros2launch', reason='ros2launch is not installed (not on PyPI)')
+    env = installed_env(colcon_install)
+    env['AMENT_PREFIX_PATH'] = os.pathsep.join(
+        p for p in (str(colcon_install), os.environ.get('AMENT_PREFIX_PATH')) if p)
+    player = subprocess.Popen([str(BIN / 'sihd_play'), str(ROOT / 'bags' / 'craft_sim'),
+                               '--loop', '--wait-subscribers', '0'],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    launch = subprocess.Popen([ros2, 'launch', 'sihd_ros', 'sihd.launch.py'], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                              cwd=tmp_path, start_new_session=True)
+    try:
+        time.sleep(delay)  # the moment of a user's Ctrl-C, not a wait for discovery
+        os.killpg(launch.pid, signal.SIGINT)
+        out, _ = launch.communicate(timeout=60)
+    finally:
+        for process in (launch, player):
+            if process.poll() is None:
+                process.kill()
+            process.wait(timeout=30)
+    assert launch.returncode == 0, out
+    assert 'process started' in out, out  # the node was started, then stopped
+    assert 'process has finished cleanly' in out and 'process has died' not in out, out
+    assert 'Traceback' not in out, out
