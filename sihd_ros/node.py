@@ -1,4 +1,4 @@
-"""``sihd_node``: live velocity and acceleration of the winches (SIHD-2 or Kalman).
+"""``sihd_node``: live velocity and acceleration of a robot's joints (SIHD-2 or Kalman).
 
 Subscribes ``joint_states`` (motor-shaft angles), publishes ``~/joint_states``
 (output-shaft angle and velocity), ``~/joint_estimates`` (angle, velocity and

@@ -220,3 +220,26 @@ def test_values_of_another_type_that_mean_one_value_are_taken_and_said(name, giv
 ])
 def test_anything_else_is_left_for_the_checks_to_refuse(name, given):
     assert BY_NAME[name].coerce(given) == (given, None)
+
+
+def test_help_names_craft_only_where_it_names_the_defaults() -> None:
+    import re
+
+    from sihd_ros.node_cli import usage
+    text = usage()
+    assert not re.search('winch|craft', text.splitlines()[2], re.I)  # what the node does
+    for line in text.splitlines():
+        if re.search('winch|craft', line, re.I):
+            assert line.startswith('  joint_names = ') or 'default' in line or (
+                'craft.yaml' in line), line
+
+
+@pytest.mark.parametrize('name, turn', [
+    ('theta_1', 'closer to 1: less lag'), ('theta_2', 'closer to 1: less lag'),
+    ('lambda_2', 'larger: less lag'), ('lambda_4', 'larger: less lag'),
+    ('mu', 'larger: less lag'), ('kalman.jerk_density', 'larger follows faster'),
+    ('kalman.angle_variance', 'larger smooths more'),
+])
+def test_descriptions_say_which_way_to_turn(name, turn) -> None:
+    """The directions of the design notes (section 8): a smaller 1 - theta, a larger lambda_b."""
+    assert turn in BY_NAME[name].description

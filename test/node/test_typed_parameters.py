@@ -264,3 +264,42 @@ def test_reset_service_restarts_every_joint_from_its_next_sample(running):
         np.testing.assert_array_equal(got[100:, i], getattr(after, quantity))
     assert (got[100, 1] == 0).all() and (got[99, 1] != 0).all()  # from rest again
     assert node.reinitialisations == 1 and node.estimator.resets() == 0
+
+
+def diagnostics_of(client: Node, name: str, reports: list) -> None:
+    from diagnostic_msgs.msg import DiagnosticArray
+    client.create_subscription(DiagnosticArray, '/diagnostics', lambda m: reports.append(
+        m.status[0]) if m.status[0].name.startswith(f'{name}:') else None, 10)
+
+
+def test_waiting_names_the_resolved_topic_and_the_joint_state_topics_there_are(running):
+    node, client, executor = running('-r', 'joint_states:=/wrong/joint_states', '-p',
+                                     'diagnostics_period:=0.1', '-p', 'hardware_id:=pendulum')
+    client.create_publisher(JointState, '/robot/joint_states', 10)
+    reports = []
+    diagnostics_of(client, 'typed', reports)
+    assert spin_until(executor, lambda: reports and '/robot/joint_states' in reports[-1].message,
+                      10.0), [r.message for r in reports]
+    message = reports[-1].message
+    assert message.startswith('waiting for /wrong/joint_states (no message yet)')
+    assert 'JointState topics on the graph: /robot/joint_states' in message
+    assert '-r joint_states:=/robot/joint_states' in message
+    assert '/typed/joint_states' not in message  # its own output is no input
+    assert reports[-1].hardware_id == 'pendulum'
+
+
+def test_bad_input_log_names_the_received_joints(running, capfd):
+    node, client, executor = running('-p', 'joint_names:=[joint1, joint2]', '-p',
+                                     'qos_reliability:=reliable')
+    qos = rclpy.qos.QoSProfile(depth=100, reliability=rclpy.qos.ReliabilityPolicy.RELIABLE)
+    publisher = client.create_publisher(JointState, '/joint_states', qos)
+    assert spin_until(executor, lambda: publisher.get_subscription_count() > 0, 10.0)
+    for k in range(5):
+        publisher.publish(joint_state(START_NS + k * 1_000_000, ['shoulder', 'elbow'],
+                                      [0.1, 0.2]))
+    assert spin_until(executor, lambda: node.received == 5, 10.0)
+    node._publish_diagnostics()  # the end of a period, without waiting for it
+    lines = [line for line in capfd.readouterr().err.splitlines() if 'bad JointState' in line]
+    assert lines and 'no_configured_joint' in lines[-1]
+    assert "received joint names: ['shoulder', 'elbow']" in lines[-1], lines
+    assert "joint_names: ['joint1', 'joint2']" in lines[-1]
