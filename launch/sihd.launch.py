@@ -32,6 +32,14 @@ ARGUMENTS = (
 )
 
 
+#: Prefix of the node's command: SIGINT and SIGTERM ignored from its exec until its own
+#: handler takes them (sihd_ros.stop_signals, the first thing the node does). A Ctrl-C
+#: while Python itself starts, before any of the package's code runs, is then dropped
+#: instead of ending the node with a traceback; launch's SIGTERM, 5 s later, still stops
+#: it cleanly. The user's --launch-prefix (gdb, valgrind, ...) follows it.
+IGNORE_STOP_SIGNALS_UNTIL_HANDLED = 'sh -c \'trap "" INT TERM; exec "$0" "$@"\' '
+
+
 def generate_launch_description():
     """Return the launch description: the arguments and the node."""
     from launch import LaunchDescription
@@ -44,10 +52,12 @@ def generate_launch_description():
                                       if default is None else default, description=text)
                 for name, default, text in ARGUMENTS]
     node = Node(
-        package=PACKAGE, executable='sihd_node', output='screen',
+        package=PACKAGE, executable='sihd_node', exec_name='sihd_node', output='screen',
         name=LaunchConfiguration('node_name'), namespace=LaunchConfiguration('namespace'),
         parameters=[LaunchConfiguration('params_file'), {
             'use_sim_time': ParameterValue(LaunchConfiguration('use_sim_time'), value_type=bool)}],
         remappings=[('joint_states', LaunchConfiguration('input_topic'))],
-        ros_arguments=['--log-level', LaunchConfiguration('log_level')])
+        ros_arguments=['--log-level', LaunchConfiguration('log_level')],
+        prefix=[IGNORE_STOP_SIGNALS_UNTIL_HANDLED,
+                LaunchConfiguration('launch-prefix', default='')])
     return LaunchDescription([*declared, node])
