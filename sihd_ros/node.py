@@ -171,7 +171,8 @@ class SihdNode(Node):
         joints = self.estimator.joint_names
         what = f'{len(joints)} joints' if joints else 'every joint of the first message'
         self.get_logger().info(
-            f'estimating {what} with {self.estimator.method.label} from {self.subscription.topic_name} '
+            f'estimating {what} with {self.estimator.method.label} from '
+            f'{self.subscription.topic_name} '
             f'({self.values["qos_reliability"]}), gear ratio '
             f'{self.estimator.config.gear_ratio:g}')
 

@@ -243,7 +243,7 @@ class UnknownName:
         return f'{self.name} is not a {NODE_NAME} parameter (ignored){hint}'
 
     def warning(self, source: object) -> ReportWarning:
-        """The report warning of this name, found in ``source`` (a parameter file)."""
+        """Return the report warning of this name, found in ``source`` (a parameter file)."""
         return ReportWarning(UNKNOWN_PARAMETER, f'{source}: {self}')
 
 

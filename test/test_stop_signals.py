@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-SCRIPT = '''
+SCRIPT = """
 import os, signal, sys, time
 from sihd_ros.stop_signals import Interrupted, StopSignals
 stop = StopSignals().install()
@@ -27,7 +27,7 @@ finally:
 os.kill(os.getpid(), signal.SIGINT)  # after exiting(): ignored, through the interpreter's end
 os.kill(os.getpid(), signal.SIGTERM)
 print('exit 0')
-'''
+"""
 
 
 @pytest.mark.parametrize('phase, said', [('starting', 'interrupted: SIGINT'),

@@ -1,4 +1,4 @@
-"""sihd_node takes parameters as ROS users type them, names unknown ones, resets, says what it sees.
+"""sihd_node takes parameters as users type them, names unknown ones, resets, says what it sees.
 
 The values are built the way the ROS tools build them: ``ros2 param set`` with
 rclpy's ``get_parameter_value`` (its string → ParameterValue guess), ``ros2
@@ -9,8 +9,6 @@ through rcl's own parsers (``cli_args``).
 """
 
 from __future__ import annotations
-
-import math
 
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg
@@ -61,7 +59,7 @@ def running(context):
 
 
 def typed(name: str, text: str) -> list[ParameterMsg]:
-    """The parameter ``ros2 param set NODE NAME TEXT`` sends."""
+    """Return the parameter ``ros2 param set NODE NAME TEXT`` sends."""
     return [ParameterMsg(name=name, value=get_parameter_value(string_value=text))]
 
 
@@ -145,7 +143,7 @@ def test_anything_else_is_still_refused_with_the_reason(running, capfd, name, te
 
 
 def dump(executor, client: Node, node: str) -> dict:
-    """What ``ros2 param dump`` writes: every parameter's value under the node's name."""
+    """Return what ``ros2 param dump`` writes: every value under the node's name."""
     from rcl_interfaces.srv import GetParameters, ListParameters
     from rclpy.parameter import parameter_value_to_python
     lister = client.create_client(ListParameters, f'/{node}/list_parameters')
@@ -227,7 +225,7 @@ def joint_state(stamp_ns: int, names, positions) -> JointState:
 
 
 def test_reset_service_restarts_every_joint_from_its_next_sample(running):
-    """After ~/reset each joint starts again from rest: the offline cascade of the later samples."""
+    """After ~/reset each joint starts again from rest: the offline cascade of what follows."""
     import numpy as np
     from sihd_ros.estimation import batch_cascade, CascadeParams
     node, client, executor = running('-p', 'joint_names:=[a, b]', '-p', 'gear_ratio:=1.0',
