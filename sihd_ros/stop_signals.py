@@ -9,8 +9,11 @@ handler replaces both Python's and rclpy's (``rclpy.init`` is then called with
 ``SignalHandlerOptions.NO``):
 
 - before spinning (imports, numba loading or compiling the kernels, building
-  the node), where no callback runs, the first signal raises :class:`Interrupted`
-  so that a long compile stops at once;
+  the node), where no executor callback runs, the first signal raises
+  :class:`Interrupted` so that a long compile stops at once. Should it land in a
+  C library's callback into Python (llvmlite's object cache, while numba loads),
+  Python swallows it there: it is then not printed ("Exception ignored …"), the
+  next signal raises again, and the node stops before it spins in any case;
 - once spinning, and for every later signal, it only records the request: the
   spin loop ends within its timeout and the node shuts down in order;
 - when the exit code is known, later signals are ignored (:meth:`StopSignals.exiting`).
@@ -21,8 +24,9 @@ No import of ROS here: the entry point installs it before importing rclpy.
 from __future__ import annotations
 
 import signal
+import sys
 from types import FrameType
-from typing import Optional
+from typing import Any, Optional
 
 __all__ = ['Interrupted', 'StopSignals']
 
@@ -41,11 +45,14 @@ class StopSignals:
         #: The first stop signal received, or None.
         self.received: Optional[signal.Signals] = None
         self._spinning = False
+        self._raised = False  # an Interrupted is on its way to the entry point
+        self._unraisable_hook = sys.unraisablehook
 
     def install(self) -> StopSignals:
         """Handle :data:`STOP_SIGNALS` in this process (main thread only); returns self."""
         for number in STOP_SIGNALS:
             signal.signal(number, self._handle)
+        sys.unraisablehook = self._unraisable
         return self
 
     def spinning(self) -> None:
@@ -68,8 +75,15 @@ class StopSignals:
         return '' if self.received is None else self.received.name
 
     def _handle(self, number: int, frame: Optional[FrameType]) -> None:
-        first = self.received is None
-        if first:
+        if self.received is None:
             self.received = signal.Signals(number)
-        if first and not self._spinning:
+        if not (self._spinning or self._raised):  # once: not again in the entry's cleanup
+            self._raised = True
             raise Interrupted(self.name)
+
+    def _unraisable(self, unraisable: Any) -> None:
+        """Swallowed in a C callback: say nothing, let the next signal raise again."""
+        if isinstance(unraisable.exc_value, Interrupted):
+            self._raised = False
+            return
+        self._unraisable_hook(unraisable)

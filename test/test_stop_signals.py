@@ -47,3 +47,35 @@ def test_without_it_a_late_sigint_kills_the_process():
     result = subprocess.run([sys.executable, '-c', late], capture_output=True, text=True,
                             timeout=60)
     assert result.returncode != 0 and 'KeyboardInterrupt' in result.stderr
+
+
+SWALLOWED = """
+import ctypes, os, signal, time
+from sihd_ros.stop_signals import Interrupted, StopSignals
+stop = StopSignals().install()
+
+
+def inside_a_c_callback():  # as llvmlite's object cache calls back while numba loads
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(0.01)
+
+
+try:
+    ctypes.CFUNCTYPE(None)(inside_a_c_callback)()
+    print('swallowed; received', stop.name)
+    os.kill(os.getpid(), signal.SIGTERM)  # launch's next signal
+    time.sleep(0.01)
+    print('not reached')
+except Interrupted as interrupted:
+    print('interrupted:', interrupted)
+finally:
+    stop.exiting()
+"""
+
+
+def test_a_signal_swallowed_in_a_c_callback_is_not_printed_and_the_next_one_raises():
+    result = subprocess.run([sys.executable, '-c', SWALLOWED], capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines() == ['swallowed; received SIGINT', 'interrupted: SIGINT']
+    assert result.stderr == ''  # no "Exception ignored on calling ctypes callback function"
