@@ -165,6 +165,7 @@ class SihdNode(Node):
         self.reinitialisations = 0
         self._reinitialised: Optional[str] = None  # said in the next diagnostics
         self._period_start = self._snapshot()
+        self._started = time.monotonic()
         # After subscribing: DDS matches the endpoints while the kernels load from
         # numba's cache; samples arriving meanwhile wait in the input queue.
         WinchEstimator.warm_up(self.estimator.config.estimator)
@@ -406,8 +407,9 @@ class SihdNode(Node):
                 f'JointState topics on the graph: {", ".join(topics) if topics else "none"}')
         if topics:
             text += f' (remap with --ros-args -r {names.INPUT}:={topics[0]})'
-        # Not at once: the source may simply start after the node.
-        self.get_logger().warn(text, throttle_duration_sec=WAITING_LOG_PERIOD, skip_first=True)
+        if time.monotonic() - self._started >= WAITING_LOG_PERIOD:
+            # Not at once: the source may simply start after the node.
+            self.get_logger().warn(text, throttle_duration_sec=WAITING_LOG_PERIOD)
         return text
 
     def _publish_diagnostics(self) -> None:
@@ -519,9 +521,12 @@ def run(stop: StopSignals, args: Sequence[str] = ()) -> int:
         spin(node, stop)
     except (Interrupted, ExternalShutdownException):
         pass
-    except (ValueError, ParameterException) as error:
-        print(f'sihd_node: error: {error}', file=sys.stderr)
-        code = 1
+    except Exception as error:  # noqa: B902 - after a stop signal, see interrupted_failure
+        if not stop.interrupted_failure(error):
+            if not isinstance(error, (ValueError, ParameterException)):
+                raise
+            print(f'sihd_node: error: {error}', file=sys.stderr)
+            code = 1
     finally:
         stop.spinning()  # a signal during the shutdown is only recorded
         if stop.received is not None:

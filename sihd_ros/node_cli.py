@@ -92,11 +92,16 @@ def _start_and_run(stop: StopSignals, args: Optional[list[str]]) -> int:
         # Discovery of the other participants runs while this import loads numba.
         from sihd_ros.node import run
     except Interrupted:
-        print(f'sihd_node: {stop.name}: stopped during start-up', file=sys.stderr)
-        if shutdown is not None:  # rclpy.init may have run
-            shutdown()
-        return 0
-    return run(stop, sys.argv if args is None else args)
+        pass
+    except Exception as error:  # noqa: B902 - after a stop signal, see interrupted_failure
+        if not stop.interrupted_failure(error):
+            raise
+    else:
+        return run(stop, sys.argv if args is None else args)
+    print(f'sihd_node: {stop.name}: stopped during start-up', file=sys.stderr)
+    if shutdown is not None:  # rclpy.init may have run
+        shutdown()
+    return 0
 
 
 if __name__ == '__main__':

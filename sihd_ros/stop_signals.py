@@ -13,7 +13,9 @@ handler replaces both Python's and rclpy's (``rclpy.init`` is then called with
   :class:`Interrupted` so that a long compile stops at once. Should it land in a
   C library's callback into Python (llvmlite's object cache, while numba loads),
   Python swallows it there: it is then not printed ("Exception ignored …"), the
-  next signal raises again, and the node stops before it spins in any case;
+  next signal raises again, what fails after it because of it ends the start-up
+  without a traceback (:meth:`StopSignals.interrupted_failure`), and the node
+  stops before it spins in any case;
 - once spinning, and for every later signal, it only records the request: the
   spin loop ends within its timeout and the node shuts down in order;
 - when the exit code is known, later signals are ignored (:meth:`StopSignals.exiting`).
@@ -68,6 +70,16 @@ class StopSignals:
         """
         for number in STOP_SIGNALS:
             signal.signal(number, signal.SIG_IGN)
+
+    def interrupted_failure(self, error: Exception) -> bool:
+        """Whether ``error`` may come from an interruption: a stop signal was received.
+
+        An :class:`Interrupted` that a C callback swallowed leaves what it
+        interrupted half done (numba: "no compiled object yet"), which fails
+        later. The start-up was being abandoned anyway: the entry point then
+        exits 0, without the traceback, and the node never spins.
+        """
+        return self.received is not None
 
     @property
     def name(self) -> str:

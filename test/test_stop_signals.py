@@ -60,9 +60,10 @@ def inside_a_c_callback():  # as llvmlite's object cache calls back while numba 
     time.sleep(0.01)
 
 
+print('failure before:', stop.interrupted_failure(RuntimeError()))
 try:
     ctypes.CFUNCTYPE(None)(inside_a_c_callback)()
-    print('swallowed; received', stop.name)
+    print('swallowed; received', stop.name, stop.interrupted_failure(RuntimeError()))
     os.kill(os.getpid(), signal.SIGTERM)  # launch's next signal
     time.sleep(0.01)
     print('not reached')
@@ -77,5 +78,6 @@ def test_a_signal_swallowed_in_a_c_callback_is_not_printed_and_the_next_one_rais
     result = subprocess.run([sys.executable, '-c', SWALLOWED], capture_output=True, text=True,
                             timeout=60)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.splitlines() == ['swallowed; received SIGINT', 'interrupted: SIGINT']
+    assert result.stdout.splitlines() == [
+        'failure before: False', 'swallowed; received SIGINT True', 'interrupted: SIGINT']
     assert result.stderr == ''  # no "Exception ignored on calling ctypes callback function"
