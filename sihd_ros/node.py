@@ -198,7 +198,7 @@ class SihdNode(Node):
         value, note = setting.coerce(given)
         if note is None:
             raise refusal
-        self.get_logger().info(note)
+        self._say_taken(setting, value, note)
         self.declare_parameter(setting.name, value, descriptor(setting), ignore_override=True)
 
     def _coerce_parameters(self, parameters: Sequence[Parameter]) -> list[Parameter]:
@@ -281,7 +281,6 @@ class SihdNode(Node):
         else:
             reason = f'new {before} parameters'
         self._note_reinitialised(reason)
-        self._period_start = self._snapshot()
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
@@ -297,6 +296,7 @@ class SihdNode(Node):
         self.reinitialisations += 1
         self._reinitialised = f'every joint re-initialised ({reason})'
         self.get_logger().info(f'{self._reinitialised}: each starts from its next sample')
+        self._period_start = self._snapshot()  # the new filters count from zero
 
     # Input ------------------------------------------------------------------
 
