@@ -31,6 +31,7 @@
     qos_reliability: best_effort   # receives from reliable and best-effort publishers
     qos_depth: 1000                # 1 s at 1 kHz: rides out a stall without loss
     diagnostics_period: 1.0
+    hardware_id: craft_winches     # in /diagnostics (empty: the node name)
     stall_timeout: 0.1
     # Auto-tune (off by default): tune on the latest input beside the live path, keep the
     # tuned set only if it beats the running one on held-out data (README, Auto-tune).

@@ -142,6 +142,15 @@ class WinchEstimator:
         self.clock.configure(config.sample_period, config.max_gap, config.skip_stale)
         return Restart.SWITCH if switch else Restart.NONE
 
+    def reset(self) -> None:
+        """Restart every joint's filter from its next sample (after homing, say).
+
+        The next sample of each joint is classified as a first one; the joints
+        and counters stay.
+        """
+        self.filter = self.method.configured(self._config, len(self._config.joint_names))
+        self.clock.state.has_last[:] = False
+
     def process(self, stamps_ns: np.ndarray, motor_angles: np.ndarray) -> Result:
         """Estimate a block of messages.
 

@@ -50,6 +50,9 @@ ROUGHNESS_NOISE = 'roughness_noise'
 DIOP_REFERENCE = 'diop_reference'
 NO_INSIDE_SHARE = 'no_inside_share'
 
+# A name in the parameter file that is no setting (a typo: the closest one is named).
+UNKNOWN_PARAMETER = 'unknown_parameter'
+
 #: What each code means (the documentation of the codes; a test checks every one is here).
 CODES = {
     JOINT_ABSENT: 'a selected joint has no sample on the topic: the others are estimated',
@@ -84,6 +87,8 @@ CODES = {
                     'errors are relative to it, not to the truth',
     NO_INSIDE_SHARE: 'no inside-domain share: the estimator never stepped beyond its '
                      'initialising samples',
+    UNKNOWN_PARAMETER: 'a name in the parameter file is no setting (ignored); the closest one '
+                       'is named',
 }
 
 
