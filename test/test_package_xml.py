@@ -190,7 +190,7 @@ def test_a_stale_key_in_package_xml_is_reported(tmp_path):
 
 def test_one_optuna_requirement_everywhere_it_is_said():
     """setup.py's range is what sihd_tune's hint and package.xml's comment ask for."""
-    from sihd_ros.tune.search import OPTUNA_HINT
+    from sihd_ros.tune.storage import OPTUNA_HINT
     (requirement,) = re.findall(r"'(optuna[^']*)'", (ROOT / 'setup.py').read_text())
     assert requirement == 'optuna>=5,<6'
     assert f"'{requirement}'" in OPTUNA_HINT and 'python3-optuna' in OPTUNA_HINT
