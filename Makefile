@@ -36,7 +36,7 @@ bench: $(STAMP)
 	$(BIN)/python -m bench
 
 demo: $(STAMP)
-	$(BIN)/python -m sihd_ros.demo
+	$(BIN)/python -m sihd_ros.ros.demo
 
 # Every rosdep key of package.xml resolves against a ros/rosdistro checkout (no network):
 # make rosdep-check ROSDISTRO=/path/to/rosdistro

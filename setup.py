@@ -81,7 +81,7 @@ setup(
         'console_scripts': [
             'sihd_replay = sihd_ros.replay.cli:main',
             'sihd_sim = sihd_ros.sim.cli:main',
-            'sihd_play = sihd_ros.player:main',
+            'sihd_play = sihd_ros.ros.player:main',
             'sihd_tune = sihd_ros.tune.cli:main',
         ],
     },

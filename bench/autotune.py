@@ -106,7 +106,7 @@ def live(output: Path) -> None:
 def wall_times(spans: tuple[float, ...] = (30.0, 60.0, 120.0)) -> None:
     """Print the wall time of one node-started tuning per window span."""
     from sihd_ros.autotune.job import TuningJob, TuningProcess
-    from sihd_ros.settings import BY_NAME, SETTINGS
+    from sihd_ros.estimator.settings import BY_NAME, SETTINGS
     from sihd_ros.sim.measurement import Measurement
     from sihd_ros.sim.recording import simulate
     from sihd_ros.sim.scenarios import HOME, PAPER_PLAN

@@ -18,7 +18,7 @@ import time
 from typing import Callable, Optional
 
 import numpy as np
-from sihd_ros.settings import ESTIMATORS
+from sihd_ros.estimator.settings import ESTIMATORS
 
 SECONDS = 20.0
 ROOT = Path(__file__).resolve().parent.parent
@@ -69,7 +69,7 @@ class Source:
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
 
-        from sihd_ros.live import EstimateRecorder
+        from sihd_ros.ros.live import EstimateRecorder
         rclpy.init()
         self.recorder = EstimateRecorder(f'/{node_name}/joint_estimates', name=name,
                                          depth=depth)
@@ -89,7 +89,7 @@ class Source:
 
     def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
         """Spin until ``condition()`` holds or ``timeout`` s pass."""
-        from sihd_ros.live import spin_until
+        from sihd_ros.ros.live import spin_until
         return spin_until(self.executor, condition, timeout)
 
     def wait_for_node(self, timeout: float = 30.0) -> bool:
@@ -98,7 +98,7 @@ class Source:
         As ``sihd_play`` does: a match seen from this side only may still lose
         the first samples.
         """
-        from sihd_ros.player import wait_until_ready
+        from sihd_ros.ros.player import wait_until_ready
         try:
             wait_until_ready(self.recorder, self.publisher, 1, timeout, self.executor)
         except TimeoutError:
@@ -185,8 +185,8 @@ def one_message_cost(samples: int = 20_000) -> None:
     ``WinchEstimator.process_one`` (one compiled call) for each estimator, in
     one run: a steadier ratio than the node's own figures on a shared machine.
     """
-    from sihd_ros.estimator import WinchEstimator
-    from sihd_ros.settings import EstimatorConfig
+    from sihd_ros.estimator.settings import EstimatorConfig
+    from sihd_ros.estimator.winch import WinchEstimator
     for estimator in ESTIMATORS:
         WinchEstimator.warm_up(estimator)
     angles = 800 + 1e-3 * np.random.default_rng(0).standard_normal((samples, 8))

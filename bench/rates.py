@@ -28,8 +28,8 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.kalman import KalmanParams
+from sihd_ros.estimator.settings import load_config
 from sihd_ros.messages.typestore import TYPESTORE
-from sihd_ros.settings import load_config
 from sihd_ros.sim.cli import write_recording
 from sihd_ros.sim.measurement import Measurement
 from sihd_ros.sim.recording import simulate

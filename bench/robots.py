@@ -16,8 +16,8 @@ import numpy as np
 
 from sihd_ros.estimation import diop_uniform
 from sihd_ros.estimation.diop import diop_resampled
+from sihd_ros.estimator.settings import load_config
 from sihd_ros.replay.bag import Outputs, replay_bag
-from sihd_ros.settings import load_config
 from sihd_ros.sim.cli import write_recording
 from sihd_ros.sim.measurement import Measurement
 from sihd_ros.sim.recording import simulate

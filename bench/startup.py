@@ -1,6 +1,6 @@
 """Start-up figures: node import and first estimate after the process starts.
 
-Targets (issue #10): importing ``sihd_ros.node`` <= 0.4 s; the first estimate
+Targets (issue #10): importing ``sihd_ros.ros.node`` <= 0.4 s; the first estimate
 <= 1.0 s after ``sihd_node`` starts, with numba's cache warm (every CLI's
 ``--help`` is timed by the replay suite). Figures are medians of a few runs in
 this one run; the cold-cache run (an empty NUMBA_CACHE_DIR) shows what the
@@ -129,9 +129,9 @@ def each(values: np.ndarray) -> str:
 def main() -> None:
     """Print the start-up figures."""
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    node_import = import_seconds('sihd_ros.node')
+    node_import = import_seconds('sihd_ros.ros.node')
     numba_import = import_seconds('numba')
-    print(f'import sihd_ros.node: {node_import:.2f} s (target <= 0.4); of which numba '
+    print(f'import sihd_ros.ros.node: {node_import:.2f} s (target <= 0.4); of which numba '
           f'alone {numba_import:.2f} s (imported by the compiled kernels); median of {RUNS}')
     runs = FIRST_ESTIMATE_RUNS
     fresh_starts(1)  # fills numba's cache if it is cold

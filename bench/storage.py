@@ -18,7 +18,7 @@ import tempfile
 import time
 
 from sihd_ros.analysis.quantities import QUANTITIES
-from sihd_ros.settings import load_config
+from sihd_ros.estimator.settings import load_config
 from sihd_ros.tune import recording as data
 from sihd_ros.tune import storage, trial
 from sihd_ros.tune.choices import ALL

@@ -16,9 +16,9 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from sihd_ros.estimator import WinchEstimator
-from sihd_ros.registry import KALMAN, SIHD2
-from sihd_ros.settings import EstimatorConfig
+from sihd_ros.estimator.registry import KALMAN, SIHD2
+from sihd_ros.estimator.settings import EstimatorConfig
+from sihd_ros.estimator.winch import WinchEstimator
 from sihd_ros.sim.measurement import Measurement
 from sihd_ros.sim.recording import JOINT_NAMES, Recording, simulate
 from sihd_ros.sim.scenarios import paper, reversals

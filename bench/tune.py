@@ -25,7 +25,7 @@ from sihd_ros.bags.reader import GroundTruth, JointStates
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
-from sihd_ros.settings import load_config
+from sihd_ros.estimator.settings import load_config
 from sihd_ros.tune import recording as data
 from sihd_ros.tune.objectives import evaluate, joint_lags, run_method, score, summarise
 from sihd_ros.tune.space import with_values

@@ -33,7 +33,7 @@ ARGUMENTS = (
 
 
 #: Prefix of the node's command: SIGINT and SIGTERM ignored from its exec until its own
-#: handler takes them (sihd_ros.stop_signals, the first thing the node does). A Ctrl-C
+#: handler takes them (sihd_ros.ros.stop_signals, the first thing the node does). A Ctrl-C
 #: while Python itself starts, before any of the package's code runs, is then dropped
 #: instead of ending the node with a traceback; launch's SIGTERM, 5 s later, still stops
 #: it cleanly. The user's --launch-prefix (gdb, valgrind, ...) follows it.

@@ -1,4 +1,4 @@
-"""The package's layers, read from its imports: what imports what."""
+"""What the import contracts (setup.cfg, ``lint-imports``) do not say: circles, CLIs, length."""
 
 from __future__ import annotations
 
@@ -6,14 +6,15 @@ import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent / 'sihd_ros'
+#: The command-line modules: entry points, which nothing of the package imports.
+COMMAND_LINES = ('sihd_ros.replay.cli', 'sihd_ros.tune.cli', 'sihd_ros.sim.cli',
+                 'sihd_ros.ros.node_cli')
 
 
-def imported(path: Path, top_level: bool = True) -> set[str]:
-    """Return the sihd_ros modules a file imports (at module level only, or anywhere)."""
-    tree = ast.parse(path.read_text())
-    nodes = tree.body if top_level else list(ast.walk(tree))
+def imported(path: Path) -> set[str]:
+    """Return the sihd_ros modules a file imports, anywhere in it (functions too)."""
     found = set()
-    for node in nodes:
+    for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom) and node.module:
             found.add(node.module)
             found.update(f'{node.module}.{alias.name}' for alias in node.names)
@@ -27,25 +28,18 @@ def module_name(path: Path) -> str:
     return '.'.join(parts[:-1] if parts[-1] == '__init__' else parts)
 
 
-def test_the_tuner_and_the_analysis_layer_import_no_replay_module() -> None:
-    for folder in ('tune', 'analysis'):
-        for path in (PACKAGE / folder).glob('*.py'):
-            reached = {m for m in imported(path, top_level=False)
-                       if m.startswith('sihd_ros.replay')}
-            assert not reached, f'{path.name} imports {reached}'
-
-
-def test_no_module_but_the_entry_point_imports_the_replay_cli() -> None:
+def test_no_module_imports_a_command_line() -> None:
     for path in PACKAGE.rglob('*.py'):
-        if module_name(path) != 'sihd_ros.replay.cli':
-            assert not {m for m in imported(path, top_level=False)
-                        if m.startswith('sihd_ros.replay.cli')}, path
+        name = module_name(path)
+        reached = {m for m in imported(path) for cli in COMMAND_LINES
+                   if m.startswith(cli) and not name.startswith(cli)}
+        assert not reached, f'{name} imports {reached}'
 
 
 def test_no_import_circle() -> None:
     """Imports inside functions count too: they only defer the circle."""
     modules = {module_name(p): p for p in PACKAGE.rglob('*.py')}
-    graph = {name: {m for m in imported(path, top_level=False) if m in modules and m != name}
+    graph = {name: {m for m in imported(path) if m in modules and m != name}
              for name, path in modules.items()}
     done: set[str] = set()
 
@@ -60,10 +54,9 @@ def test_no_import_circle() -> None:
         visit(name, ())
 
 
-def test_the_node_imports_nothing_from_the_bag_modules() -> None:
-    reached = {m for m in imported(PACKAGE / 'node.py', top_level=False)
-               if m.startswith('sihd_ros.bags')}
-    assert not reached, f'node.py imports {reached}'
+def test_the_package_root_holds_only_folders() -> None:
+    """The layout shows the layers: every module lives in the folder of its layer."""
+    assert sorted(p.name for p in PACKAGE.glob('*.py')) == ['__init__.py']
 
 
 def test_no_function_is_longer_than_80_lines() -> None:

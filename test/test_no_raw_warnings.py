@@ -118,7 +118,7 @@ def test_sihd_play(edge_bags, case) -> None:
 def test_the_node_logs_python_warnings_as_its_own() -> None:
     """A warning through Python (rclpy's, when a parameter client gave up): a log line."""
     code = ('import warnings, rclpy\n'
-            'from sihd_ros.node_cli import log_python_warnings\n'
+            'from sihd_ros.ros.node_cli import log_python_warnings\n'
             'rclpy.init()\n'
             'log_python_warnings()\n'
             "warnings.warn('failed to send response (timeout)', RuntimeWarning)\n"

@@ -15,8 +15,8 @@ from typing import Optional, Sequence
 import numpy as np
 
 from sihd_ros.analysis.rest import at_rest, REST_SPEED
-from sihd_ros.report_warnings import (ReportWarning, SIGMA_WINDOW_IN_MOTION, SIGMA_WINDOW_MOVED,
-                                      window_where)
+from sihd_ros.reports.report_warnings import (ReportWarning, SIGMA_WINDOW_IN_MOTION,
+                                              SIGMA_WINDOW_MOVED, window_where)
 
 __all__ = ['diop_window', 'PAPER_WINDOW', 'QUIET_GRID', 'sigma_window', 'window_motion']
 

@@ -31,7 +31,7 @@ from typing import Any, Mapping, Optional
 
 import numpy as np
 
-from sihd_ros.registry import DEFAULT, KALMAN
+from sihd_ros.estimator.registry import DEFAULT, KALMAN
 
 __all__ = ['LOG_NAME', 'OUTPUT_FILES', 'start_tuning', 'TuningJob', 'TuningProcess',
            'TuningResult']
@@ -126,8 +126,8 @@ def verdict(report: Mapping[str, Any], estimator: str) -> tuple[bool, Optional[f
 
 def _tune(job: TuningJob) -> TuningResult:
     """Tune on the window and publish the files; raises what the tuner raises."""
-    from sihd_ros.output import atomic_output
-    from sihd_ros.settings import EstimatorConfig, load_parameters
+    from sihd_ros.estimator.settings import EstimatorConfig, load_parameters
+    from sihd_ros.reports.output import atomic_output
     from sihd_ros.tune.choices import TuneOptions
     from sihd_ros.tune.session import tune, write_outputs
     began = time.monotonic()

@@ -23,8 +23,8 @@ import numpy as np
 from sihd_ros.autotune.job import start_tuning, TuningJob, TuningResult
 from sihd_ros.autotune.judged import touched, unjudged
 from sihd_ros.autotune.window import InputWindow
-from sihd_ros.registry import DEFAULT
-from sihd_ros.settings import BY_NAME, load_parameters
+from sihd_ros.estimator.registry import DEFAULT
+from sihd_ros.estimator.settings import BY_NAME, load_parameters
 
 __all__ = ['AutoTuner', 'AutoTuneSettings', 'default_output', 'Phase', 'Proposal', 'Status']
 

@@ -17,7 +17,7 @@ from sihd_ros.messages.cdr import joint_trajectory_layout, Layout, RawMessages
 from sihd_ros.messages.joint_states import JointStateDecoder
 from sihd_ros.messages.names import JOINT_STATE, JOINT_TRAJECTORY
 from sihd_ros.messages.typestore import TYPESTORE
-from sihd_ros.report_warnings import MALFORMED_GROUND_TRUTH
+from sihd_ros.reports.report_warnings import MALFORMED_GROUND_TRUTH
 
 __all__ = ['BagError', 'DamagedBagError', 'GroundTruth', 'JointStates', 'MALFORMED_TRUTH',
            'NoJointsError', 'open_bag', 'read_bag', 'topic_connections']

@@ -1,4 +1,4 @@
-"""A bag read with the joints the options select (:mod:`sihd_ros.options`).
+"""A bag read with the joints the options select (:mod:`sihd_ros.cli.options`).
 
 Shared by the command-line tools that read bags (``sihd_replay``, ``sihd_tune``):
 :func:`read_joint_states` reads the bag with the joints ``--joints`` selects,
@@ -11,12 +11,12 @@ import dataclasses
 from pathlib import Path
 from typing import Callable, Optional, TYPE_CHECKING
 
-from sihd_ros.report_warnings import (JOINT_ABSENT, joints_where, MALFORMED_GROUND_TRUTH,
-                                      ReportWarning, TRUNCATED_BAG)
+from sihd_ros.reports.report_warnings import (JOINT_ABSENT, joints_where, MALFORMED_GROUND_TRUTH,
+                                              ReportWarning, TRUNCATED_BAG)
 
 if TYPE_CHECKING:  # numpy, rosbags and numba load when a bag is read
     from sihd_ros.bags.reader import GroundTruth, JointStates
-    from sihd_ros.settings import EstimatorConfig
+    from sihd_ros.estimator.settings import EstimatorConfig
 
 __all__ = ['AUTO', 'read_joint_states', 'Selection']
 

@@ -1,6 +1,6 @@
 """Writing rosbag2 bags (MCAP with zstd chunks, Jazzy metadata v9).
 
-Into a staging path of :func:`~sihd_ros.output.atomic_output`, so that a
+Into a staging path of :func:`~sihd_ros.reports.output.atomic_output`, so that a
 failure leaves no bag that looks complete.
 
 The MCAP file comes from :class:`~sihd_ros.bags.mcap_writer.McapWriter`

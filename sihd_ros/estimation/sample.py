@@ -1,6 +1,6 @@
 """Messages through stamp timing and a streaming filter in one compiled call.
 
-The path of :class:`~sihd_ros.estimator.WinchEstimator` for a whole bag and
+The path of :class:`~sihd_ros.estimator.winch.WinchEstimator` for a whole bag and
 for the node's single messages alike: :func:`classify_samples` classifies the
 samples (:func:`~sihd_ros.estimation.timing.sample_steps`), then the filter
 steps over them, with no numpy calls in between. One entry point per filter,

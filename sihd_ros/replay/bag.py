@@ -20,16 +20,16 @@ from typing import Any, Callable, Optional, Sequence, Union
 from sihd_ros.bags.reader import BagError
 from sihd_ros.bags.selection import read_joint_states
 from sihd_ros.bags.writer import bag_writer
-from sihd_ros.estimator import WinchEstimator
+from sihd_ros.cli.progress import progress_bar
+from sihd_ros.estimator.settings import EstimatorConfig, load_config, unknown_names
+from sihd_ros.estimator.winch import WinchEstimator
 from sihd_ros.messages.names import GROUND_TRUTH
-from sihd_ros.output import atomic_output, OutputExistsError
-from sihd_ros.progress import progress_bar
 from sihd_ros.replay.methods import LABELS
 from sihd_ros.replay.pipeline import replay, ReplayOptions
 from sihd_ros.replay.report import build_report, markdown, Report, table_1
 from sihd_ros.replay.sinks import BagSink, CsvSink, Sink
-from sihd_ros.report_warnings import print_warnings
-from sihd_ros.settings import EstimatorConfig, load_config, unknown_names
+from sihd_ros.reports.output import atomic_output, OutputExistsError
+from sihd_ros.reports.report_warnings import print_warnings
 
 __all__ = ['BagReplay', 'default_output', 'EXPECTED_ERRORS', 'Outputs', 'print_result',
            'replay_bag', 'replay_config', 'Source', 'written_line']

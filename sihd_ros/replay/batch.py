@@ -18,15 +18,14 @@ import sys
 from typing import Any, Iterator, Optional, Sequence
 
 from sihd_ros.analysis.quantities import cell, QUANTITIES
-from sihd_ros.output import atomic_output
-from sihd_ros.progress import progress_bar
-from sihd_ros.registry import SIHD2
-from sihd_ros.replay.bag import (default_output, EXPECTED_ERRORS, Outputs, replay_bag,
-                                 Source)
+from sihd_ros.cli.progress import progress_bar
+from sihd_ros.estimator.registry import SIHD2
+from sihd_ros.estimator.settings import EstimatorConfig
+from sihd_ros.replay.bag import default_output, EXPECTED_ERRORS, Outputs, replay_bag, Source
 from sihd_ros.replay.methods import LABELS, METHODS
 from sihd_ros.replay.pipeline import ReplayOptions
 from sihd_ros.replay.report import Report
-from sihd_ros.settings import EstimatorConfig
+from sihd_ros.reports.output import atomic_output
 
 __all__ = ['bag_summary', 'BagJob', 'find_bags', 'is_bag', 'markdown', 'output_names',
            'replay_many', 'replay_one']

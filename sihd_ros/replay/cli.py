@@ -14,7 +14,7 @@ import sys
 from typing import Optional, Sequence, TYPE_CHECKING
 
 from sihd_ros.analysis.diop_settings import DIOP_AT, DIOP_DEGREE, DIOP_SPAN
-from sihd_ros.options import add_joint_options, add_topic_option
+from sihd_ros.cli.options import add_joint_options, add_topic_option
 from sihd_ros.replay.methods import METHODS, REQUIRED
 
 if TYPE_CHECKING:
@@ -73,7 +73,7 @@ def job_of(args: argparse.Namespace) -> BagJob:
     Raises:
         ValueError: A bad option or parameter file.
     """
-    from sihd_ros.options import setting_overrides
+    from sihd_ros.cli.options import setting_overrides
     from sihd_ros.replay.bag import Outputs, replay_config, Source
     from sihd_ros.replay.batch import BagJob
     from sihd_ros.replay.pipeline import ReplayOptions

@@ -16,7 +16,7 @@ import numpy as np
 from sihd_ros.analysis.lag import estimate_lag, lag_caveat
 from sihd_ros.analysis.quantities import cell, json_number, QUANTITIES, UNITS
 from sihd_ros.analysis.rest import at_rest
-from sihd_ros.registry import SIHD2
+from sihd_ros.estimator.registry import SIHD2
 from sihd_ros.replay.methods import DIOP, LABELS
 from sihd_ros.replay.pipeline import Replayed
 

@@ -19,9 +19,9 @@ from sihd_ros.analysis.sampling import Sampling
 from sihd_ros.analysis.windows import window_motion
 from sihd_ros.bags.reader import GroundTruth
 from sihd_ros.estimation.inputs import Estimate
-from sihd_ros.registry import SIHD2
+from sihd_ros.estimator.registry import SIHD2
 from sihd_ros.replay.methods import DIOP
-from sihd_ros.report_warnings import ReportWarning
+from sihd_ros.reports.report_warnings import ReportWarning
 
 __all__ = ['AgreementSums', 'Block', 'DriveComparison', 'Plan', 'Series', 'SigmaSamples',
            'Timeline', 'Trace', 'TraceBuilder', 'TruthComparison', 'WindowSamples']

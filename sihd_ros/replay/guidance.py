@@ -14,8 +14,8 @@ import shlex
 from typing import Optional
 
 from sihd_ros.estimation.params import CascadeParams
+from sihd_ros.estimator.settings import BY_NAME, EstimatorConfig, KALMAN_NAMES
 from sihd_ros.messages.names import JOINT_STATES
-from sihd_ros.settings import BY_NAME, EstimatorConfig, KALMAN_NAMES
 
 __all__ = ['kalman_source', 'KalmanSource', 'next_step', 'NextStep', 'PACKAGE']
 

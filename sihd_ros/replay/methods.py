@@ -1,6 +1,6 @@
 """The replay's methods and their labels.
 
-The node's estimators (:data:`sihd_ros.registry.ESTIMATORS`) and the paper's
+The node's estimators (:data:`sihd_ros.estimator.registry.ESTIMATORS`) and the paper's
 offline references, which are not filters the node runs: backward difference
 and the Diop et al. observer. A light module (no numpy): the command line, the
 report, the figures and the multi-bag summary take these from one place, and
@@ -9,7 +9,7 @@ report, the figures and the multi-bag summary take these from one place, and
 
 from __future__ import annotations
 
-from sihd_ros.registry import ESTIMATORS, KALMAN, SIHD2
+from sihd_ros.estimator.registry import ESTIMATORS, KALMAN, SIHD2
 
 __all__ = ['BACKWARD_DIFFERENCE', 'DIOP', 'LABELS', 'METHODS', 'REQUIRED']
 

@@ -20,14 +20,14 @@ from sihd_ros.analysis.sampling import row_times_ns, Sampling
 from sihd_ros.analysis.windows import diop_window, sigma_window
 from sihd_ros.bags.reader import GroundTruth, JointStates
 from sihd_ros.estimation.diop import EVALUATION_POINTS, window_offset
-from sihd_ros.replay.gathered import (AgreementSums, Block, DECIMATED_ROWS, DriveComparison,
-                                      Plan, SigmaSamples, Timeline, Trace, TraceBuilder,
-                                      TruthComparison, WindowSamples)
+from sihd_ros.estimator.settings import EstimatorConfig
+from sihd_ros.replay.gathered import (AgreementSums, Block, DECIMATED_ROWS, DriveComparison, Plan,
+                                      SigmaSamples, Timeline, Trace, TraceBuilder, TruthComparison,
+                                      WindowSamples)
 from sihd_ros.replay.methods import METHODS, REQUIRED
 from sihd_ros.replay.sinks import Sink
 from sihd_ros.replay.sources import EstimateSource, EstimatorCounts
-from sihd_ros.report_warnings import ReportWarning
-from sihd_ros.settings import EstimatorConfig
+from sihd_ros.reports.report_warnings import ReportWarning
 
 __all__ = ['plan_replay', 'replay', 'Replayed', 'ReplayOptions']
 

@@ -17,8 +17,8 @@ from matplotlib.figure import Figure  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from sihd_ros.estimator.registry import KALMAN, SIHD2  # noqa: E402
 from sihd_ros.messages.names import NODE_ESTIMATES  # noqa: E402
-from sihd_ros.registry import KALMAN, SIHD2  # noqa: E402
 from sihd_ros.replay.comparisons import DRIVE_VELOCITY  # noqa: E402
 from sihd_ros.replay.gathered import Series  # noqa: E402
 from sihd_ros.replay.methods import BACKWARD_DIFFERENCE, DIOP, LABELS  # noqa: E402

@@ -20,18 +20,18 @@ from sihd_ros.analysis.sampling import row_times_ns, STALE_WARN_SHARE, stamp_spa
 from sihd_ros.bags.reader import JointStates
 from sihd_ros.estimation import timing
 from sihd_ros.estimation.domains import inside_shares, MIN_INSIDE_SHARE
+from sihd_ros.estimator.registry import KALMAN
+from sihd_ros.estimator.settings import EstimatorConfig
 from sihd_ros.messages.names import JOINT_STATES, NODE_ESTIMATES, NODE_STATES
-from sihd_ros.registry import KALMAN
 from sihd_ros.replay.comparisons import (Agreement, comparison_lines, drive_agreements,
                                          DriveAgreement, lag_step, sihd2_vs_diop)
 from sihd_ros.replay.guidance import kalman_source, KalmanSource, next_step, NextStep
 from sihd_ros.replay.methods import LABELS
 from sihd_ros.replay.pipeline import Replayed, ReplayOptions
-from sihd_ros.report_warnings import (DEGENERATE_PROJECTOR, DIOP_NOT_COVERED, joints_where,
-                                      LAG_UNDEFINED, markdown_lines, ReportWarning,
-                                      SIGMA_WINDOW_MOVED, STALE_SAMPLES, UNEVEN_SAMPLING,
-                                      window_where)
-from sihd_ros.settings import EstimatorConfig
+from sihd_ros.reports.report_warnings import (DEGENERATE_PROJECTOR, DIOP_NOT_COVERED, joints_where,
+                                              LAG_UNDEFINED, markdown_lines, ReportWarning,
+                                              SIGMA_WINDOW_MOVED, STALE_SAMPLES, UNEVEN_SAMPLING,
+                                              window_where)
 
 __all__ = ['Agreement', 'build_report', 'InputSummary', 'JointReport', 'markdown',
            'node_topics_line', 'Report', 'StaleCount', 'table_1']

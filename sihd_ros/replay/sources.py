@@ -23,10 +23,10 @@ from sihd_ros.analysis.gaps import fill_gaps
 from sihd_ros.analysis.sampling import advancing_clock
 from sihd_ros.bags.reader import JointStates
 from sihd_ros.estimation import Estimate
-from sihd_ros.estimator import WinchEstimator
-from sihd_ros.registry import ESTIMATORS, Filter, SIHD2
+from sihd_ros.estimator.registry import ESTIMATORS, Filter, SIHD2
+from sihd_ros.estimator.settings import EstimatorConfig
+from sihd_ros.estimator.winch import WinchEstimator
 from sihd_ros.replay.gathered import Block, Plan, Timeline
-from sihd_ros.settings import EstimatorConfig
 
 __all__ = ['BLOCK_ROWS', 'EstimateSource', 'EstimatorCounts']
 

@@ -116,7 +116,7 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run ``sihd_sim``; returns the exit code."""
     args = parse_args(argv)
-    from sihd_ros.output import atomic_output, OutputExistsError
+    from sihd_ros.reports.output import atomic_output, OutputExistsError
     try:
         if args.pose_rate < 0:
             raise ValueError(f'--pose-rate = {args.pose_rate} must be >= 0')

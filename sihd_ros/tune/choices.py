@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Optional, Union
 
 from sihd_ros.analysis import diop_settings
-from sihd_ros.registry import DEFAULT
+from sihd_ros.estimator.registry import DEFAULT
 
 #: References a recording can be scored against (``auto``: the first the bag has).
 REFERENCES = ('auto', 'truth', 'measured', 'smoother', 'diop')

@@ -29,7 +29,7 @@ import math
 from typing import Any, Mapping, Optional, Sequence, TYPE_CHECKING
 
 from sihd_ros.analysis.quantities import cell, json_number, QUANTITIES
-from sihd_ros.registry import DEFAULT, KALMAN, SIHD2
+from sihd_ros.estimator.registry import DEFAULT, KALMAN, SIHD2
 from sihd_ros.tune.methods import ESTIMATOR_METHODS, LABELS
 from sihd_ros.tune.objectives import evaluate, relative_error
 from sihd_ros.tune.points import Point

@@ -10,8 +10,8 @@ from typing import Optional, Sequence, TYPE_CHECKING
 
 # Light imports only: ``--help`` and the argument checks load no numpy, numba or rosbags.
 from sihd_ros.analysis.quantities import QUANTITIES
-from sihd_ros.options import add_joint_options, add_topic_option, setting_overrides
-from sihd_ros.registry import DEFAULT, NAMES
+from sihd_ros.cli.options import add_joint_options, add_topic_option, setting_overrides
+from sihd_ros.estimator.registry import DEFAULT, NAMES
 from sihd_ros.tune.choices import ALL, OBJECTIVES, REFERENCES, TuneOptions
 
 if TYPE_CHECKING:  # numpy and more: imported when tuning
@@ -127,9 +127,9 @@ def options_of(args: argparse.Namespace, names: tuple[str, ...]) -> TuneOptions:
 
 def run(args: argparse.Namespace) -> Path:
     """Tune and write every output; returns the output directory."""
-    from sihd_ros.output import atomic_output
-    from sihd_ros.progress import progress_bar
-    from sihd_ros.settings import load_config, unknown_names
+    from sihd_ros.cli.progress import progress_bar
+    from sihd_ros.estimator.settings import load_config, unknown_names
+    from sihd_ros.reports.output import atomic_output
     from sihd_ros.tune.session import tune, write_outputs
 
     options = options_of(args, _check(args))
@@ -150,7 +150,7 @@ def run(args: argparse.Namespace) -> Path:
 
 def _print_summary(report: TuneReport, out: Path, figures: bool) -> None:
     """Print each bag's steady errors and smoothing ratios of the three methods."""
-    from sihd_ros.report_warnings import print_warnings
+    from sihd_ros.reports.report_warnings import print_warnings
     for bag in report.bags:
         print(f'{bag.bag} ({bag.role}, {bag.reference}):')
         for method, s in bag.summary.items():
@@ -196,7 +196,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     """Run ``sihd_tune``; returns the exit code."""
     args = parse_args(argv)
     from sihd_ros.bags.reader import BagError
-    from sihd_ros.output import OutputExistsError
+    from sihd_ros.reports.output import OutputExistsError
     try:
         run(args)
     except ImportError as error:

@@ -8,8 +8,8 @@ import numpy as np
 
 from sihd_ros.analysis.quantities import cell, UNITS
 from sihd_ros.analysis.transients import BAND, HORIZON
-from sihd_ros.registry import KALMAN
-from sihd_ros.report_warnings import markdown_lines
+from sihd_ros.estimator.registry import KALMAN, SIHD2
+from sihd_ros.reports.report_warnings import markdown_lines
 from sihd_ros.tune.methods import LABELS
 from sihd_ros.tune.report import BagReport, TuneReport
 
@@ -22,8 +22,8 @@ def markdown(report: TuneReport) -> str:
     lines = ['# sihd_tune report', '',
              f'Tuned on {", ".join(setup.tuning_bags)} against the '
              f'{setup.reference} reference, objective {setup.objective} '
-             f'(steady error: step windows left out), {report.trials["sihd2"]} SIHD-2 '
-             f'and {report.trials["kalman"]} Kalman trials in study '
+             f'(steady error: step windows left out), {report.trials[SIHD2.name]} '
+             f'{SIHD2.label} and {report.trials[KALMAN.name]} {KALMAN.label} trials in study '
              f'`{setup.study}`; chosen: the smoothest set within '
              f'{setup.error_margin:.0%} of the least error, with smoothing ratio '
              f'normalised to 1 kHz ≥ {setup.min_smoothing:g} and inside share ≥ '

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sihd_ros.registry import KALMAN, SIHD2
+from sihd_ros.estimator.registry import KALMAN, SIHD2
 
 __all__ = ['ESTIMATOR_METHODS', 'LABELS', 'METHODS']
 

@@ -28,7 +28,7 @@ from sihd_ros.estimation import CascadeParams, Estimate
 from sihd_ros.estimation.domains import inside_shares
 from sihd_ros.estimation.kalman import angle_variance as kalman_angle_variance
 from sihd_ros.estimation.kalman import KalmanParams
-from sihd_ros.registry import Estimator, estimator_of
+from sihd_ros.estimator.registry import Estimator, estimator_of
 from sihd_ros.tune.noise import noise_of
 
 if TYPE_CHECKING:  # the recordings are built above the trial's scoring

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sihd_ros.analysis.quantities import UNITS  # noqa: E402
-from sihd_ros.registry import ESTIMATORS, KALMAN, SIHD2  # noqa: E402
+from sihd_ros.estimator.registry import ESTIMATORS, KALMAN, SIHD2  # noqa: E402
 from sihd_ros.tune.compare import BagResult  # noqa: E402
 from sihd_ros.tune.methods import LABELS  # noqa: E402
 from sihd_ros.tune.points import Point  # noqa: E402

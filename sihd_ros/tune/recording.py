@@ -2,7 +2,7 @@
 
 Every trial reuses these arrays: the angles, steps and resets the node would
 feed its cascade (same timing kernel, so a trial equals
-:meth:`~sihd_ros.estimator.WinchEstimator.process`), the reference the
+:meth:`~sihd_ros.estimator.winch.WinchEstimator.process`), the reference the
 estimates are scored against (:mod:`sihd_ros.tune.reference`,
 :mod:`sihd_ros.tune.rules`) and backward difference's noise, the smoothing
 ratio's unit (:mod:`sihd_ros.analysis.backward`, the replay's rule too). The
@@ -26,10 +26,10 @@ from sihd_ros.analysis.sampling import row_times_ns
 from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
 from sihd_ros.bags.selection import read_joint_states
 from sihd_ros.estimation.noise import angle_noise, AngleNoise, without_repeats
-from sihd_ros.estimator import WinchEstimator
+from sihd_ros.estimator.settings import EstimatorConfig
+from sihd_ros.estimator.winch import WinchEstimator
 from sihd_ros.messages.names import GROUND_TRUTH
-from sihd_ros.report_warnings import JOINT_ABSENT, ReportWarning
-from sihd_ros.settings import EstimatorConfig
+from sihd_ros.reports.report_warnings import JOINT_ABSENT, ReportWarning
 from sihd_ros.tune.choices import DIOP_SPAN, HOLDOUT_SHARE
 from sihd_ros.tune.noise import noise_of
 from sihd_ros.tune.reference import choose_reference, reference_values

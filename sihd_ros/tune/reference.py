@@ -23,8 +23,8 @@ from sihd_ros.analysis.sampling import advancing_clock, Sampling
 from sihd_ros.analysis.smoother import smooth
 from sihd_ros.analysis.windows import diop_window
 from sihd_ros.bags.reader import BagError, GroundTruth, JointStates
+from sihd_ros.estimator.settings import EstimatorConfig
 from sihd_ros.messages.names import GROUND_TRUTH
-from sihd_ros.settings import EstimatorConfig
 from sihd_ros.tune.choices import DIOP_SPAN, HOLDOUT_SHARE
 from sihd_ros.tune.rules import Curves, Reference, reference_rules, ReferenceValues
 

@@ -3,7 +3,7 @@
 :func:`build_report` gathers what :func:`~sihd_ros.tune.session.tune` found
 into a :class:`TuneReport`; :mod:`sihd_ros.tune.markdown` writes it as
 ``report.md``, :mod:`sihd_ros.tune.tuned_yaml` heads ``tuned.yaml`` with it.
-The warnings are :class:`~sihd_ros.report_warnings.ReportWarning` codes, as
+The warnings are :class:`~sihd_ros.reports.report_warnings.ReportWarning` codes, as
 the replay's.
 """
 
@@ -18,10 +18,11 @@ from sihd_ros.analysis.quantities import json_number
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
-from sihd_ros.registry import KALMAN
-from sihd_ros.report_warnings import (CHANGED_NOT_JUDGED, DEGENERATE_PROJECTOR, DIOP_REFERENCE,
-                                      LAG_UNDEFINED, NO_INSIDE_SHARE, NOT_VALIDATED,
-                                      ReportWarning, ROUGHNESS_NOISE, TUNED_NOT_BETTER)
+from sihd_ros.estimator.registry import KALMAN
+from sihd_ros.reports.report_warnings import (CHANGED_NOT_JUDGED, DEGENERATE_PROJECTOR,
+                                              DIOP_REFERENCE, LAG_UNDEFINED, NO_INSIDE_SHARE,
+                                              NOT_VALIDATED, ReportWarning, ROUGHNESS_NOISE,
+                                              TUNED_NOT_BETTER)
 from sihd_ros.tune.choose import Decision, EstimatorChoice
 from sihd_ros.tune.compare import BagResult, JointFigures, StepFigures
 from sihd_ros.tune.judgement import Judgement

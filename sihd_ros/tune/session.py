@@ -23,9 +23,10 @@ from sihd_ros.bags.reader import BagError
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
-from sihd_ros.registry import KALMAN, SIHD2
-from sihd_ros.report_warnings import CHANGED_NOT_JUDGED, MAX_OVERSHOOT_UNUSED, ReportWarning
-from sihd_ros.settings import EstimatorConfig
+from sihd_ros.estimator.registry import KALMAN, SIHD2
+from sihd_ros.estimator.settings import EstimatorConfig
+from sihd_ros.reports.report_warnings import (CHANGED_NOT_JUDGED, MAX_OVERSHOOT_UNUSED,
+                                              ReportWarning)
 from sihd_ros.tune.choices import OBJECTIVES, TuneOptions
 from sihd_ros.tune.choose import choose_estimator, choose_set, decide, Decision, EstimatorChoice
 from sihd_ros.tune.compare import BagResult, compare
@@ -47,7 +48,7 @@ __all__ = ['no_progress', 'Outcome', 'ProgressFactory', 'read_recordings', 'tune
            'write_outputs']
 
 #: Progress of a stage: ``(description, total or None, unit)`` gives a context
-#: manager yielding ``advance(n)`` (:func:`sihd_ros.progress.progress_bar`'s form).
+#: manager yielding ``advance(n)`` (:func:`sihd_ros.cli.progress.progress_bar`'s form).
 ProgressFactory = Callable[[str, Optional[int], str], ContextManager[Callable[[int], None]]]
 LOG = logging.getLogger(__name__)
 LOG.addHandler(logging.NullHandler())  # a library: nothing on stderr unless the caller says

@@ -13,7 +13,7 @@ from typing import Iterable, Mapping, Optional, Sequence
 
 from sihd_ros.analysis.quantities import QUANTITIES
 from sihd_ros.estimation import CascadeParams
-from sihd_ros.registry import KALMAN, Range, SIHD2
+from sihd_ros.estimator.registry import KALMAN, Range, SIHD2
 from sihd_ros.tune.choices import ALL
 
 __all__ = ['changed_names', 'Dimension', 'dimensions', 'HAND_POINTS', 'KALMAN_SPACE',
@@ -23,7 +23,7 @@ __all__ = ['changed_names', 'Dimension', 'dimensions', 'HAND_POINTS', 'KALMAN_SP
 
 #: The names of differentiator 2 (the acceleration stage).
 STAGE_2 = ('lambda_3', 'lambda_4', 'theta_2', 'theta_2b')
-#: How each tunable name is sampled (:class:`~sihd_ros.registry.Range`): the
+#: How each tunable name is sampled (:class:`~sihd_ros.estimator.registry.Range`): the
 #: estimators' search spaces, in units that mean the same at every rate.
 SIHD_SPACE = SIHD2.space
 KALMAN_SPACE = KALMAN.space

@@ -29,7 +29,7 @@ from typing import Mapping, Optional, Sequence, TYPE_CHECKING
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.domains import MIN_INSIDE_SHARE
 from sihd_ros.estimation.kalman import KalmanParams
-from sihd_ros.registry import ESTIMATORS, KALMAN, SIHD2
+from sihd_ros.estimator.registry import ESTIMATORS, KALMAN, SIHD2
 from sihd_ros.tune.objectives import evaluate, Params, relative_error, Summary
 from sihd_ros.tune.recording import Recording
 from sihd_ros.tune.space import Dimension, dimensions, HAND_POINTS, SIHD_SPACE, with_values

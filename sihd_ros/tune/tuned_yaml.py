@@ -8,8 +8,8 @@ from typing import Any
 from sihd_ros.analysis.quantities import cell, UNITS
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.kalman import KalmanParams
-from sihd_ros.registry import KALMAN, SIHD2
-from sihd_ros.settings import EstimatorConfig, KALMAN_NAMES, SAME_THETA
+from sihd_ros.estimator.registry import KALMAN, SIHD2
+from sihd_ros.estimator.settings import EstimatorConfig, KALMAN_NAMES, SAME_THETA
 from sihd_ros.tune.report import TuneReport
 import yaml
 

@@ -42,8 +42,9 @@ import numpy as np
 from sihd_ros.analysis.sampling import STALE_WARN_SHARE
 from sihd_ros.bags.reader import BagError
 from sihd_ros.estimation.noise import AngleNoise
-from sihd_ros.report_warnings import (ANGLE_NOISE_FROM_RESOLUTION, FEW_UPDATES, NO_MOTION,
-                                      NO_REFERENCE, ReportWarning, STALE_SAMPLES, TOO_SHORT)
+from sihd_ros.reports.report_warnings import (ANGLE_NOISE_FROM_RESOLUTION, FEW_UPDATES, NO_MOTION,
+                                              NO_REFERENCE, ReportWarning, STALE_SAMPLES,
+                                              TOO_SHORT)
 
 __all__ = ['JointInput', 'MIN_SCORED', 'MIN_UPDATES', 'motion_checks', 'MOTION_SIGMAS',
            'require_scorable', 'scored_names', 'steady_checks', 'Usability']

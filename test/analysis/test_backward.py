@@ -6,8 +6,8 @@ import numpy as np
 
 from sihd_ros.analysis.backward import TakenBackwardDifference
 from sihd_ros.estimation import backward_difference
-from sihd_ros.estimator import WinchEstimator
-from sihd_ros.settings import load_config
+from sihd_ros.estimator.settings import load_config
+from sihd_ros.estimator.winch import WinchEstimator
 
 
 def test_without_skips_it_is_matlab_diff_bit_for_bit() -> None:

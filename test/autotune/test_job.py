@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 from sihd_ros.autotune.job import LOG_NAME, TuningJob, TuningProcess
-from sihd_ros.settings import SETTINGS
+from sihd_ros.estimator.settings import SETTINGS
 
 VALUES = {s.name: s.default for s in SETTINGS}
 

@@ -11,7 +11,7 @@ import pytest
 from sihd_ros.autotune.job import TuningJob, TuningResult, verdict
 from sihd_ros.autotune.judged import unjudged
 from sihd_ros.autotune.machine import AutoTuner, AutoTuneSettings, default_output, Phase
-from sihd_ros.settings import SETTINGS
+from sihd_ros.estimator.settings import SETTINGS
 import yaml
 
 NAMES = ('a', 'b')

@@ -10,7 +10,7 @@ import pytest
 
 from sihd_ros.bags.reader import BagError, read_bag
 from sihd_ros.bags.selection import read_joint_states
-from sihd_ros.settings import EstimatorConfig
+from sihd_ros.estimator.settings import EstimatorConfig
 
 NAMES = ['shoulder', 'elbow', 'wrist']
 N = 30_000  # four 1 MiB chunks

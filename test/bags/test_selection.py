@@ -8,11 +8,11 @@ import numpy as np
 from rosbags.rosbag2 import Writer
 
 from sihd_ros.bags.selection import read_joint_states
+from sihd_ros.cli.options import add_joint_options, setting_overrides
+from sihd_ros.estimator.settings import load_config
 from sihd_ros.messages.cdr import joint_state_layout, joint_trajectory_layout
 from sihd_ros.messages.names import GROUND_TRUTH
 from sihd_ros.messages.typestore import TYPESTORE
-from sihd_ros.options import add_joint_options, setting_overrides
-from sihd_ros.settings import load_config
 
 
 def test_an_absent_joint_is_dropped_from_angles_and_velocities(tmp_path) -> None:

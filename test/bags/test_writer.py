@@ -17,7 +17,7 @@ from sihd_ros.bags.mcap_writer import McapWriter, MessageBlock
 from sihd_ros.bags.writer import bag_writer, write_interleaved
 from sihd_ros.messages.cdr import joint_state_layout, joint_trajectory_layout
 from sihd_ros.messages.typestore import TYPESTORE
-from sihd_ros.output import atomic_output
+from sihd_ros.reports.output import atomic_output
 import yaml
 
 NAMES = ('winch_1', 'winch_2', 'winch_3')

@@ -10,8 +10,8 @@ from bench.reference import cascade_reference, sihd2_stage
 import numpy as np
 import pytest
 
-from sihd_ros.estimation import (backward_difference, batch_cascade, Cascade,
-                                 CascadeParams, StageParams)
+from sihd_ros.estimation import (backward_difference, batch_cascade, Cascade, CascadeParams,
+                                 StageParams)
 from sihd_ros.estimation.compiled import jit_enabled
 from sihd_ros.estimation.kernel import sihd2_step
 

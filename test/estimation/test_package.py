@@ -38,7 +38,7 @@ def test_no_name_shares_its_module_name(package: str) -> None:
 
 
 def test_settings_table_loads_without_numba_or_scipy() -> None:
-    check = ('import sys\nimport sihd_ros.settings\n'
+    check = ('import sys\nimport sihd_ros.estimator.settings\n'
              'print(sorted(m for m in ("numba", "scipy.signal") if m in sys.modules))\n')
     result = subprocess.run([sys.executable, '-c', check], capture_output=True, text=True,
                             timeout=120)

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sihd_ros import report_warnings
 from sihd_ros.analysis.lag import lag_caveat
 from sihd_ros.analysis.windows import window_motion
 from sihd_ros.replay.cli import main
-from sihd_ros.report_warnings import CODES, SIGMA_WINDOW_IN_MOTION
+from sihd_ros.reports import report_warnings
+from sihd_ros.reports.report_warnings import CODES, SIGMA_WINDOW_IN_MOTION
 
 ROOT = Path(__file__).resolve().parents[2]
 START = 1_700_000_000_000_000_000

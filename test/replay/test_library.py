@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 
+from sihd_ros.estimator.settings import load_config
 from sihd_ros.messages.typestore import TYPESTORE
 from sihd_ros.replay.bag import Outputs, replay_bag
 from sihd_ros.replay.pipeline import ReplayOptions
 from sihd_ros.replay.report import Report
-from sihd_ros.settings import load_config
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -55,7 +55,7 @@ def test_demo_outside_the_source_tree_says_what_it_needs(tmp_path) -> None:
     """The package as a colcon or pip install has it: without bags/ and config/ beside it."""
     shutil.copytree(ROOT / 'sihd_ros', tmp_path / 'sihd_ros',
                     ignore=shutil.ignore_patterns('__pycache__'))
-    done = subprocess.run([sys.executable, '-m', 'sihd_ros.demo'], cwd=tmp_path,
+    done = subprocess.run([sys.executable, '-m', 'sihd_ros.ros.demo'], cwd=tmp_path,
                           env={'PYTHONPATH': str(tmp_path), 'PATH': '/usr/bin:/bin'},
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 1

@@ -9,10 +9,10 @@ import pytest
 
 from sihd_ros.analysis.lag import estimate_lag, lag_correlation
 from sihd_ros.bags.reader import JointStates
+from sihd_ros.estimator.settings import load_config
 from sihd_ros.replay.methods import REQUIRED
 from sihd_ros.replay.pipeline import replay, ReplayOptions
 from sihd_ros.replay.report import build_report
-from sihd_ros.settings import load_config
 
 
 def test_lag_keeps_the_time_axis_through_nan_gaps() -> None:

@@ -15,9 +15,9 @@ from rosbags.highlevel import AnyReader
 from sihd_ros.bags.writer import bag_writer, write_interleaved
 from sihd_ros.estimation import backward_difference, batch_cascade, CascadeParams
 from sihd_ros.estimation.kalman import KalmanParams
+from sihd_ros.estimator.settings import load_config, load_parameters
 from sihd_ros.messages.cdr import joint_state_layout
 from sihd_ros.messages.typestore import TYPESTORE
-from sihd_ros.settings import load_config, load_parameters
 from sihd_ros.tune.cli import main
 from sihd_ros.tune.objectives import evaluate
 from sihd_ros.tune.recording import prepare

@@ -7,13 +7,12 @@ import pytest
 
 from sihd_ros.bags.reader import BagError, read_bag
 from sihd_ros.estimation import CascadeParams, timing
-from sihd_ros.estimator import WinchEstimator
-from sihd_ros.settings import load_config
+from sihd_ros.estimator.settings import load_config
+from sihd_ros.estimator.winch import WinchEstimator
 from sihd_ros.tune.objectives import run_method
 from sihd_ros.tune.recording import prepare
 from sihd_ros.tune.reference import quantity_sources
-from sihd_ros.tune.rules import (moving_average, REST_FRACTION, REST_SETTLE, STEP_WINDOW,
-                                 TRANSIENT)
+from sihd_ros.tune.rules import moving_average, REST_FRACTION, REST_SETTLE, STEP_WINDOW, TRANSIENT
 
 # numpy's and Python's own warnings fail these tests: each condition is the tool's.
 pytestmark = pytest.mark.filterwarnings('error')

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from sihd_ros.settings import load_config
+from sihd_ros.estimator.settings import load_config
 from sihd_ros.tune.choices import ALL, TuneOptions
 from sihd_ros.tune.markdown import markdown
 from sihd_ros.tune.objectives import evaluate

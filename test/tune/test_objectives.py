@@ -9,7 +9,7 @@ import pytest
 
 from sihd_ros.estimation import Cascade, CascadeParams, Estimate
 from sihd_ros.estimation.domains import inside_shares
-from sihd_ros.settings import load_config
+from sihd_ros.estimator.settings import load_config
 from sihd_ros.tune import objectives
 from sihd_ros.tune.objectives import joint_lags, score
 from sihd_ros.tune.recording import prepare

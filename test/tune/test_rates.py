@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from sihd_ros.estimation import CascadeParams
-from sihd_ros.settings import load_config
+from sihd_ros.estimator.settings import load_config
 from sihd_ros.tune.choices import ALL
 from sihd_ros.tune.choose import decide
 from sihd_ros.tune.cli import main

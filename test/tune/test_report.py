@@ -11,8 +11,8 @@ import pytest
 
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.kalman import KalmanParams
-from sihd_ros.report_warnings import NO_INSIDE_SHARE, NOT_VALIDATED, ReportWarning
-from sihd_ros.settings import ESTIMATORS, load_config, load_parameters
+from sihd_ros.estimator.settings import ESTIMATORS, load_config, load_parameters
+from sihd_ros.reports.report_warnings import NO_INSIDE_SHARE, NOT_VALIDATED, ReportWarning
 from sihd_ros.tune.choose import (choose_estimator, decide, Decision, DEFAULT_CHOICE,
                                   EstimatorChoice)
 from sihd_ros.tune.cli import ESTIMATOR_CHOICES

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from sihd_ros.bags.reader import BagError
-from sihd_ros.settings import load_config
+from sihd_ros.estimator.settings import load_config
 from sihd_ros.tune.cli import main
 from sihd_ros.tune.objectives import angle_variance, evaluate
 from sihd_ros.tune.recording import prepare

@@ -9,8 +9,8 @@ from scipy.linalg import solve_discrete_are
 from sihd_ros.estimation import Cascade, CascadeParams, timing
 from sihd_ros.estimation.kalman import batch_kalman, KalmanFilter, KalmanParams
 from sihd_ros.estimation.motion import JointMotion
-from sihd_ros.estimator import Restart, Result, WinchEstimator
-from sihd_ros.settings import EstimatorConfig, ESTIMATORS
+from sihd_ros.estimator.settings import EstimatorConfig, ESTIMATORS
+from sihd_ros.estimator.winch import Restart, Result, WinchEstimator
 from sihd_ros.sim.measurement import Measurement
 from sihd_ros.sim.recording import Recording, simulate
 from sihd_ros.sim.scenarios import HOME

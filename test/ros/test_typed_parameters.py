@@ -18,9 +18,9 @@ from rclpy.node import Node
 from rclpy.parameter import get_parameter_value, Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
-from sihd_ros.live import EstimateRecorder, spin_until
-from sihd_ros.node import SihdNode
-from sihd_ros.settings import BY_NAME, SETTINGS
+from sihd_ros.estimator.settings import BY_NAME, SETTINGS
+from sihd_ros.ros.live import EstimateRecorder, spin_until
+from sihd_ros.ros.node import SihdNode
 from std_srvs.srv import Trigger
 import yaml
 

@@ -17,14 +17,15 @@ from typing import Any, Iterable, Mapping, Optional, Sequence
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.kalman_params import KalmanParams
 from sihd_ros.estimation.params import check_range, interval_text, PAPER_RANGES
+from sihd_ros.estimator.registry import DEFAULT, KALMAN, NAMES
 from sihd_ros.messages.names import NODE_NAME
-from sihd_ros.registry import DEFAULT, KALMAN, NAMES
-from sihd_ros.report_warnings import ReportWarning, UNKNOWN_PARAMETER
+from sihd_ros.reports.report_warnings import ReportWarning, UNKNOWN_PARAMETER
 import yaml
 
 #: θb value meaning "the same as the stage's θ" (θa).
 SAME_THETA = -1.0
-#: Values of the ``estimator`` setting (:data:`sihd_ros.registry.NAMES`), the default first.
+#: Values of the ``estimator`` setting (:data:`~sihd_ros.estimator.registry.NAMES`), the
+#: default first.
 ESTIMATORS = NAMES
 #: The Kalman filter's settings, to its :class:`KalmanParams` fields.
 KALMAN_NAMES = KALMAN.settings

@@ -12,13 +12,13 @@ import pytest
 
 from sihd_ros.estimation import PAPER_NAMES
 from sihd_ros.estimation.kalman_params import KalmanParams
-from sihd_ros.estimator import WinchEstimator
-from sihd_ros.registry import DEFAULT, estimator_of, ESTIMATORS, KALMAN, NAMES, SIHD2
+from sihd_ros.estimator.registry import DEFAULT, estimator_of, ESTIMATORS, KALMAN, NAMES, SIHD2
+from sihd_ros.estimator.settings import BY_NAME, EstimatorConfig, SETTINGS
+from sihd_ros.estimator.winch import WinchEstimator
 from sihd_ros.replay.methods import LABELS
-from sihd_ros.settings import BY_NAME, EstimatorConfig, SETTINGS
 from sihd_ros.tune.space import KALMAN_SPACE, SIHD_SPACE
 
-PACKAGE = Path(__file__).resolve().parent.parent / 'sihd_ros'
+PACKAGE = Path(__file__).resolve().parents[2] / 'sihd_ros'
 
 
 def name_literals(path: Path) -> set[str]:
@@ -30,7 +30,7 @@ def name_literals(path: Path) -> set[str]:
 def test_estimator_names_are_spelled_in_at_most_three_modules() -> None:
     spelled = sorted(str(p.relative_to(PACKAGE)) for p in PACKAGE.rglob('*.py')
                      if name_literals(p))
-    assert 'registry.py' in spelled and len(spelled) <= 3, spelled
+    assert 'estimator/registry.py' in spelled and len(spelled) <= 3, spelled
 
 
 def test_every_entry_owns_settings_of_the_table_and_only_its_own() -> None:
@@ -70,7 +70,7 @@ def test_each_entry_builds_its_filter_and_finds_itself_by_its_parameters(name: s
 
 
 def test_the_registry_loads_no_numpy() -> None:
-    check = ('import sys\nimport sihd_ros.registry\n'
+    check = ('import sys\nimport sihd_ros.estimator.registry\n'
              'print(sorted(m for m in ("numpy", "numba") if m in sys.modules))\n')
     result = subprocess.run([sys.executable, '-c', check], capture_output=True, text=True,
                             timeout=60)

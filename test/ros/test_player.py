@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from sihd_ros.player import PlayOptions, rate_value, timeline
+from sihd_ros.ros.player import PlayOptions, rate_value, timeline
 
 MESSAGES = [(None, 1_000_000_000 + k * 10_000_000, bytes([k])) for k in range(5)]  # 100 Hz
 
@@ -60,10 +60,10 @@ def test_a_missing_bag_or_topic_fails_at_once_naming_it(tmp_path, missing) -> No
     import sys
     import time
     from pathlib import Path
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     bag = tmp_path / 'no_such_bag' if missing == 'bag' else root / 'bags' / 'craft_sim'
     started = time.monotonic()
-    result = subprocess.run([sys.executable, '-m', 'sihd_ros.player', str(bag), '--topic',
+    result = subprocess.run([sys.executable, '-m', 'sihd_ros.ros.player', str(bag), '--topic',
                              '/no/such/topic', '--timeout', '60'], capture_output=True,
                             text=True, timeout=120)
     assert result.returncode == 1, result.stderr

@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 from rcl_interfaces.srv import GetParameters
 from rclpy.parameter import parameter_value_to_python
-from sihd_ros.estimator import WinchEstimator
-from sihd_ros.live import spin_until
-from sihd_ros.settings import EstimatorConfig, load_parameters, SETTINGS
+from sihd_ros.estimator.settings import EstimatorConfig, load_parameters, SETTINGS
+from sihd_ros.estimator.winch import WinchEstimator
+from sihd_ros.ros.live import spin_until
 from sihd_ros.sim.cli import write_recording
 from sihd_ros.sim.measurement import Measurement
 from sihd_ros.sim.recording import simulate
@@ -33,7 +33,7 @@ from sihd_ros.sim.trajectory import moves
 
 from .test_processes import recorder, stop  # noqa: F401 - the fixture
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 BIN = Path(sys.executable).parent
 RATE = 250.0
 JOINTS = ['winch_1', 'winch_2']

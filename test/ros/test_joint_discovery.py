@@ -9,8 +9,8 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from sihd_ros.live import EstimateRecorder, spin_until
-from sihd_ros.node import SihdNode
+from sihd_ros.ros.live import EstimateRecorder, spin_until
+from sihd_ros.ros.node import SihdNode
 
 pytestmark = pytest.mark.ros
 

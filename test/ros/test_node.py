@@ -18,9 +18,9 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from sihd_ros.estimation import batch_cascade, Cascade, CascadeParams
 from sihd_ros.estimation.kalman import KalmanFilter, KalmanParams
-from sihd_ros.live import EstimateRecorder, spin_until
-from sihd_ros.node import SihdNode
-from sihd_ros.settings import load_parameters, SETTINGS
+from sihd_ros.estimator.settings import load_parameters, SETTINGS
+from sihd_ros.ros.live import EstimateRecorder, spin_until
+from sihd_ros.ros.node import SihdNode
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[2]

@@ -20,8 +20,8 @@ import sys
 import time
 from typing import Any, Callable, Iterable, Iterator, Optional, Sequence, TYPE_CHECKING
 
+from sihd_ros.cli.options import add_topic_option
 from sihd_ros.messages.names import JOINT_STATES
-from sihd_ros.options import add_topic_option
 
 if TYPE_CHECKING:  # rclpy is imported when playing, not for --help
     from rclpy.executors import Executor

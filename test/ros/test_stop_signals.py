@@ -9,7 +9,7 @@ import pytest
 
 SCRIPT = """
 import os, signal, sys, time
-from sihd_ros.stop_signals import Interrupted, StopSignals
+from sihd_ros.ros.stop_signals import Interrupted, StopSignals
 stop = StopSignals().install()
 phase = sys.argv[1]
 try:
@@ -51,7 +51,7 @@ def test_without_it_a_late_sigint_kills_the_process():
 
 SWALLOWED = """
 import ctypes, os, signal, time
-from sihd_ros.stop_signals import Interrupted, StopSignals
+from sihd_ros.ros.stop_signals import Interrupted, StopSignals
 stop = StopSignals().install()
 
 

@@ -21,15 +21,14 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.utilities import try_shutdown
 
 from sihd_ros.bags.reader import read_bag
-from sihd_ros.estimator import WinchEstimator
-from sihd_ros.live import EstimateRecorder, spin_until
-from sihd_ros.registry import KALMAN, SIHD2
-from sihd_ros.replay.bag import (default_output, Outputs, print_result, replay_bag,
-                                 replay_config)
+from sihd_ros.estimator.registry import KALMAN, SIHD2
+from sihd_ros.estimator.settings import load_config
+from sihd_ros.estimator.winch import WinchEstimator
+from sihd_ros.replay.bag import default_output, Outputs, print_result, replay_bag, replay_config
 from sihd_ros.replay.report import Report
-from sihd_ros.settings import load_config
+from sihd_ros.ros.live import EstimateRecorder, spin_until
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]  # the source tree: sihd_ros/ros/demo.py
 BAG = ROOT / 'bags' / 'craft_sim'
 PARAMS = ROOT / 'config' / 'craft.yaml'
 TUNED = ROOT / 'config' / 'craft_tuned.yaml'
@@ -97,7 +96,7 @@ def live() -> None:
             if process is not None and process.poll() is None:
                 process.send_signal(signal.SIGINT)
                 process.wait(timeout=10)
-        recorder.destroy_node()  # type: ignore[no-untyped-call]  # rclpy: unannotated
+        recorder.destroy_node()
         try_shutdown()
 
     config, _ = load_config(PARAMS)

@@ -3,7 +3,7 @@
 Subscribes ``joint_states`` (motor-shaft angles), publishes ``~/joint_states``
 (output-shaft angle and velocity), ``~/joint_estimates`` (angle, velocity and
 acceleration) and ``/diagnostics``. All estimator math is in
-:class:`~sihd_ros.estimator.WinchEstimator`; this node is ROS glue.
+:class:`~sihd_ros.estimator.winch.WinchEstimator`; this node is ROS glue.
 """
 
 from __future__ import annotations
@@ -38,15 +38,15 @@ from rclpy.utilities import try_shutdown
 from sensor_msgs.msg import JointState
 from sihd_ros.autotune.machine import AutoTuner, AutoTuneSettings
 from sihd_ros.estimation import Estimate, timing
-from sihd_ros.estimator import Restart, WinchEstimator
+from sihd_ros.estimator.settings import (BY_NAME, closest_setting, EstimatorConfig, Setting,
+                                         SETTINGS, unknown_names)
+from sihd_ros.estimator.winch import Restart, WinchEstimator
 from sihd_ros.messages import names
 from sihd_ros.messages.cdr import estimate_layouts, Layout
 from sihd_ros.messages.joint_states import JointStateDecoder
 from sihd_ros.messages.mapping import NO_CONFIGURED_JOINT
-from sihd_ros.ros_args import given_parameter_names
-from sihd_ros.settings import (BY_NAME, closest_setting, EstimatorConfig, Setting, SETTINGS,
-                               unknown_names)
-from sihd_ros.stop_signals import Interrupted, StopSignals
+from sihd_ros.ros.ros_args import given_parameter_names
+from sihd_ros.ros.stop_signals import Interrupted, StopSignals
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 

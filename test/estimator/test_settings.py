@@ -9,10 +9,10 @@ import pytest
 
 from sihd_ros.estimation import CascadeParams
 from sihd_ros.estimation.kalman_params import KalmanParams
-from sihd_ros.settings import BY_NAME, load_config, load_parameters, SETTINGS
+from sihd_ros.estimator.settings import BY_NAME, load_config, load_parameters, SETTINGS
 import yaml
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_shipped_yaml_has_every_setting_at_its_default() -> None:
@@ -170,8 +170,8 @@ TYPOS = ('/**:\n  ros__parameters:\n    theta1: 0.99\n    gear_ration: 2.0\n'
 
 
 def test_unknown_names_come_with_the_closest_setting(tmp_path) -> None:
-    from sihd_ros.report_warnings import UNKNOWN_PARAMETER
-    from sihd_ros.settings import unknown_names
+    from sihd_ros.estimator.settings import unknown_names
+    from sihd_ros.reports.report_warnings import UNKNOWN_PARAMETER
     path = tmp_path / 'typos.yaml'
     path.write_text(TYPOS)
     _, unknown = load_parameters(path)
@@ -225,7 +225,7 @@ def test_anything_else_is_left_for_the_checks_to_refuse(name, given):
 def test_help_names_craft_only_where_it_names_the_defaults() -> None:
     import re
 
-    from sihd_ros.node_cli import usage
+    from sihd_ros.ros.node_cli import usage
     text = usage()
     assert not re.search('winch|craft', text.splitlines()[2], re.I)  # what the node does
     for line in text.splitlines():

@@ -18,7 +18,7 @@ __all__ = ['add_joint_options', 'add_topic_option', 'AUTO', 'joint_list', 'setti
 
 def joint_list(text: str) -> str | tuple[str, ...]:
     """Parse ``--joints``: ``auto`` or comma-separated names (argparse type)."""
-    from sihd_ros.settings import BY_NAME
+    from sihd_ros.estimator.settings import BY_NAME
     if text == AUTO:
         return AUTO
     names = tuple(name.strip() for name in text.split(','))

@@ -5,7 +5,7 @@ message at a time) and the replay tool (a whole bag at once): name mapping,
 validation, gear ratio, per-joint steps from stamps, resets, counters. Both
 call :meth:`WinchEstimator.process`, so they give identical numbers.
 
-The estimator of the joints is an entry of :data:`~sihd_ros.registry.ESTIMATORS`
+The estimator of the joints is an entry of :data:`~sihd_ros.estimator.registry.ESTIMATORS`
 (the ``estimator`` setting): SIHD-2 or the Kalman filter, each a streaming
 filter of the estimation core with its compiled one-call message path. A
 run-time switch from one to the other, or to a new Kalman noise model,
@@ -25,8 +25,8 @@ from sihd_ros.estimation import Estimate
 from sihd_ros.estimation import timing
 from sihd_ros.estimation.arrays import Fields, FloatArray, IntArray
 from sihd_ros.estimation.sample import Work
-from sihd_ros.registry import ESTIMATORS
-from sihd_ros.settings import EstimatorConfig
+from sihd_ros.estimator.registry import ESTIMATORS
+from sihd_ros.estimator.settings import EstimatorConfig
 
 #: Reason one joint's sample is skipped by the estimator (the message's reasons: mapping).
 NOT_ADVANCING = 'stamp_not_advancing'
@@ -78,7 +78,7 @@ class WinchEstimator:
         n = len(config.joint_names)
         self._config = config
         self.index = {name: j for j, name in enumerate(config.joint_names)}
-        #: The estimator's :class:`~sihd_ros.registry.Estimator` entry.
+        #: The estimator's :class:`~sihd_ros.estimator.registry.Estimator` entry.
         self.method = ESTIMATORS[config.estimator]
         #: The streaming filter of every joint (:attr:`method`'s).
         self.filter = self.method.configured(config, n)
@@ -117,7 +117,7 @@ class WinchEstimator:
 
         SIHD-2 gains and the timing settings change in place. Another estimator,
         or new Kalman parameters, take over each joint's state (angle, velocity,
-        acceleration: :meth:`~sihd_ros.registry.Filter.motion`) in a new filter,
+        acceleration: :meth:`~sihd_ros.estimator.registry.Filter.motion`) in a new filter,
         which continues from the next sample; a joint that has no state yet
         still waits for its first. New joints or gear ratio restart everything
         (the states would be in other units or order).

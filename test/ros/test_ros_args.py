@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from sihd_ros.ros_args import given_parameter_names, section_applies
-from sihd_ros.settings import unknown_names
+from sihd_ros.estimator.settings import unknown_names
+from sihd_ros.ros.ros_args import given_parameter_names, section_applies
 
 
 @pytest.mark.parametrize('key, node, applies', [

@@ -14,14 +14,15 @@ import sys
 from typing import Callable, Optional, Sequence, TextIO
 
 # Signal handling only (nothing of numpy or ROS): main() installs it first.
-from sihd_ros.stop_signals import Interrupted, StopSignals
+from sihd_ros.ros.stop_signals import Interrupted, StopSignals
 
 HELP_FLAGS = ('-h', '--help')
 
 
 def usage() -> str:
     """Return the ``--help`` text: synopsis, then every parameter."""
-    from sihd_ros.settings import SETTINGS  # here: main() handles signals before numpy loads
+    # Here: main() handles signals before numpy loads.
+    from sihd_ros.estimator.settings import SETTINGS
     lines = [
         'usage: sihd_node [-h] [--ros-args [-p NAME:=VALUE] [--params-file FILE] '
         '[-r FROM:=TO] ...]',
@@ -90,7 +91,7 @@ def _start_and_run(stop: StopSignals, args: Optional[list[str]]) -> int:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         log_python_warnings()
         # Discovery of the other participants runs while this import loads numba.
-        from sihd_ros.node import run
+        from sihd_ros.ros.node import run
     except Interrupted:
         pass
     except Exception as error:  # noqa: B902 - after a stop signal, see interrupted_failure

@@ -17,9 +17,9 @@ import time
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from sihd_ros.live import EstimateRecorder, spin_until
+from sihd_ros.ros.live import EstimateRecorder, spin_until
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 #: What a stop must not print.

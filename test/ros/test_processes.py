@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
-from sihd_ros.live import EstimateRecorder, spin_until
-from sihd_ros.settings import ESTIMATORS, SETTINGS
+from sihd_ros.estimator.settings import ESTIMATORS, SETTINGS
+from sihd_ros.ros.live import EstimateRecorder, spin_until
 import yaml
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -206,7 +206,8 @@ def test_colcon_build_installs_a_node_that_estimates(recorder, bag_factory, tmp_
     # and the next process loads the node's kernels from it instead of compiling them.
     cache = Path(site, 'sihd_ros', 'estimation', '__pycache__')
     assert list(cache.glob('*.nbi')), 'numba wrote no cache beside the installed kernels'
-    warm_up = 'from sihd_ros.estimator import WinchEstimator\nWinchEstimator.warm_up("sihd2")\n'
+    warm_up = ('from sihd_ros.estimator.winch import WinchEstimator\n'
+               'WinchEstimator.warm_up("sihd2")\n')
     loaded = subprocess.run([sys.executable, '-c', warm_up], capture_output=True, text=True,
                             env={**env, 'NUMBA_DEBUG_CACHE': '1'}, cwd=tmp_path, timeout=120)
     assert loaded.returncode == 0, loaded.stderr
@@ -344,7 +345,7 @@ def test_help_prints_usage_without_starting_ros(command):
 
 
 def test_node_imports_nothing_of_the_offline_tools():
-    check = ('import sys\nimport sihd_ros.node\n'
+    check = ('import sys\nimport sihd_ros.ros.node\n'
              'print(sorted(m for m in ("scipy.signal", "matplotlib", "rosbags", "tqdm", '
              '"sihd_ros.estimation.diop") if m in sys.modules))\n')
     result = subprocess.run([sys.executable, '-c', check], capture_output=True, text=True,
@@ -513,7 +514,7 @@ def test_node_prints_no_raw_python_warning_on_bad_input(recorder, states_bag, tm
     arrivals = 10 ** 18 + np.arange(n) * 10 ** 6  # sihd_play's pace
     bag = states_bag(tmp_path / 'bad', names, stamps, positions, log_times_ns=arrivals)
     # rclpy's own warning when sihd_play's parameter client gives up under load is
-    # shown, as the node's log line (sihd_ros.node_cli.log_python_warnings).
+    # shown, as the node's log line (sihd_ros.ros.node_cli.log_python_warnings).
     command = [sys.executable, '-W', 'error', '-W', 'ignore::DeprecationWarning:lark.utils',
                '-W', 'default::RuntimeWarning:rclpy.service', str(BIN / 'sihd_node'),
                '--ros-args', '-p', 'skip_stale:=true']

@@ -1,0 +1,1 @@
+"""Plumbing shared by the command-line tools: options and progress bars."""

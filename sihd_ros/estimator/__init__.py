@@ -1,0 +1,1 @@
+"""The joints' estimator: settings table, estimator registry, the per-message estimator."""

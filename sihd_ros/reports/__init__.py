@@ -1,0 +1,1 @@
+"""What the tools write: warning codes and their schema, atomic output folders."""

@@ -1,0 +1,1 @@
+"""Tests of sihd_ros.estimator: the settings table, the registry, the joints' estimator."""

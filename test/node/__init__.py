@@ -1,1 +1,0 @@
-"""Tests of sihd_ros.node."""
