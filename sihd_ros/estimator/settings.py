@@ -285,7 +285,14 @@ class UnknownName:
 
     def warning(self, source: object) -> ReportWarning:
         """Return the report warning of this name, found in ``source`` (a parameter file)."""
-        return ReportWarning(UNKNOWN_PARAMETER, f'{source}: {self}')
+        return ReportWarning(UNKNOWN_PARAMETER, str(self), f'parameter file {source}')
+
+
+def unknown_warnings(path: Optional[Path]) -> list[ReportWarning]:
+    """The report warnings of the names in a parameter file that are no setting (none: no file)."""
+    if path is None:
+        return []
+    return [name.warning(path) for name in unknown_names(load_parameters(path)[1])]
 
 
 def closest_setting(name: str) -> Optional[str]:

@@ -21,7 +21,7 @@ from sihd_ros.bags.reader import BagError
 from sihd_ros.bags.selection import read_joint_states
 from sihd_ros.bags.writer import bag_writer
 from sihd_ros.cli.progress import progress_bar
-from sihd_ros.estimator.settings import EstimatorConfig, load_config, unknown_names
+from sihd_ros.estimator.settings import EstimatorConfig, load_config, unknown_warnings
 from sihd_ros.estimator.winch import WinchEstimator
 from sihd_ros.messages.names import GROUND_TRUTH
 from sihd_ros.replay.methods import LABELS
@@ -104,11 +104,10 @@ def replay_config(params: Optional[Path], overrides: Sequence[tuple[str, Any]] =
         ValueError: A bad parameter value.
     """
     notes: list[str] = []
-    config, unknown = load_config(params, overrides, notes)
+    # The names the file has and no setting has: each bag's report names them (unknown_warnings).
+    config, _ = load_config(params, overrides, notes)
     for note in notes:
         print(f'sihd_replay: warning: {note}', file=sys.stderr)
-    for name in unknown_names(unknown):
-        print(f'sihd_replay: warning: {params}: {name}', file=sys.stderr)
     return config
 
 
@@ -159,7 +158,8 @@ def replay_bag(bag: Path, config: EstimatorConfig, options: ReplayOptions = Repl
             advance = stack.enter_context(progress_bar(
                 'estimating', total=states.stamps_ns.size, unit='sample', enabled=bars))
             data = replay(states, truth, config, options, sinks, advance)
-        report = build_report(states, data, config, options, str(bag), selection.warnings,
+        report = build_report(states, data, config, options, str(bag),
+                              (*unknown_warnings(params_file), *selection.warnings),
                               source.topic, params_file)
         (staging / 'report.json').write_text(json.dumps(report.as_json(), indent=2) + '\n')
         (staging / 'report.md').write_text(markdown(report))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 import logging
 from pathlib import Path
 import sys
@@ -130,6 +131,7 @@ def run(args: argparse.Namespace) -> Path:
     from sihd_ros.cli.progress import progress_bar
     from sihd_ros.estimator.settings import load_config, unknown_names
     from sihd_ros.reports.output import atomic_output
+    from sihd_ros.reports.report_warnings import print_warnings
     from sihd_ros.tune.session import tune, write_outputs
 
     options = options_of(args, _check(args))
@@ -137,11 +139,14 @@ def run(args: argparse.Namespace) -> Path:
     config, unknown = load_config(args.params, setting_overrides(args), notes)
     for note in notes:
         print(f'sihd_tune: warning: {note}', file=sys.stderr)
-    for name in unknown_names(unknown):
-        print(f'sihd_tune: warning: {args.params}: {name}', file=sys.stderr)
+    unknown_said = [u.warning(args.params) for u in unknown_names(unknown)]
+    print_warnings('sihd_tune', unknown_said)  # now, before a search of minutes
     _log_to_stderr()
     with atomic_output(args.out, args.force) as staging:
         outcome = tune(options, config, progress_bar)
+        if unknown_said:  # in the report too (report.json, report.md)
+            warned = (*unknown_said, *outcome.report.warnings)
+            outcome = replace(outcome, report=replace(outcome.report, warnings=warned))
         write_outputs(outcome, staging, options.min_smoothing, not args.no_plots)
     _print_summary(outcome.report, args.out, not args.no_plots)
     out: Path = args.out

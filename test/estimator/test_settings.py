@@ -183,19 +183,20 @@ def test_unknown_names_come_with_the_closest_setting(tmp_path) -> None:
     assert str(found[0]) == ('gear_ration is not a sihd_node parameter (ignored); '
                              'did you mean gear_ratio?')
     warning = found[0].warning(path)
-    assert warning.code == UNKNOWN_PARAMETER and str(path) in warning.message
+    assert warning.code == UNKNOWN_PARAMETER and str(path) in warning.where
 
 
-def test_replay_names_each_unknown_parameter_with_its_closest(tmp_path, capsys) -> None:
-    from sihd_ros.replay.bag import replay_config
+def test_the_reports_name_each_unknown_parameter_with_its_closest(tmp_path) -> None:
+    from sihd_ros.estimator.settings import unknown_warnings
     path = tmp_path / 'typos.yaml'
     path.write_text(TYPOS)
-    replay_config(path)
-    err = capsys.readouterr().err
+    said = '\n'.join(w.message for w in unknown_warnings(path))
     for typo, name in [('theta1', 'theta_1'), ('gear_ration', 'gear_ratio'),
                        ('kalman.jerk_densty', 'kalman.jerk_density')]:
-        assert f'{typo} is not a sihd_node parameter (ignored); did you mean {name}?' in err
-    assert 'use_sim_time' not in err
+        assert f'{typo} is not a sihd_node parameter (ignored); did you mean {name}?' in said
+    assert 'use_sim_time' not in said
+    assert {w.where for w in unknown_warnings(path)} == {f'parameter file {path}'}
+    assert unknown_warnings(None) == []
 
 
 @pytest.mark.parametrize('name, given, value', [

@@ -148,9 +148,13 @@ def test_the_kalman_column_says_its_parameters_come_from_the_defaults(at_rest) -
 
 def test_kalman_values_of_the_params_file_are_named_with_it(drive_bag, tmp_path) -> None:
     params = tmp_path / 'robot.yaml'
-    params.write_text('sihd_node:\n  ros__parameters:\n    theta_1: 0.99\n'
+    params.write_text('sihd_node:\n  ros__parameters:\n    theta_1: 0.99\n    gear_ration: 2.0\n'
                       '    kalman:\n      jerk_density: 30.0\n      angle_variance: 1.0e-7\n')
     report, text = run(drive_bag[0], tmp_path / 'out', '--params', str(params), '--no-plots')
+    typo = [w for w in report['warnings'] if w['code'] == 'unknown_parameter']
+    assert typo == [{'code': 'unknown_parameter', 'where': f'parameter file {params}',
+                     'message': 'gear_ration is not a sihd_node parameter (ignored); did you '
+                                'mean gear_ratio?'}]
     source = report['kalman_parameters']
     assert (source['source'], source['file']) == ('parameters', str(params))
     assert (source['jerk_density'], source['angle_variance']) == (30.0, 1e-7)
