@@ -289,7 +289,7 @@ class UnknownName:
 
 
 def unknown_warnings(path: Optional[Path]) -> list[ReportWarning]:
-    """Return the report warnings of a parameter file's names that are no setting (no file: none)."""
+    """Return the report warnings of a parameter file's names that are no setting (none: [])."""
     if path is None:
         return []
     return [name.warning(path) for name in unknown_names(load_parameters(path)[1])]
