@@ -130,7 +130,7 @@ def reference_errors(bag: Path, judge: str, config, spans=(0.1, 0.3, 0.5, 1.0, 2
 
 
 def main() -> None:
-    """Print the tables of the README's Tuning section and the wall times."""
+    """Print the tables of docs/benchmarks.md's tuner tables and the wall times."""
     print('steady velocity RMSE of the references (per joint for one or two joints, else RMS '
           'over joints):')
     print('| recording | judged on | smoother | Diop 0.1 s | Diop 0.3 s | Diop 0.5 s | Diop 1 s '

@@ -164,4 +164,4 @@ def main() -> None:
           f'the same way: {(bare > slow).sum()} of {runs} over {slow:g} s; each: {each(bare)} s')
     if (matched > slow).any():
         print(f'  note: {(matched > slow).sum()} restart(s) matched only after {slow:g} s: DDS '
-              'discovery, not the node (see the bare subscriber); README, "Start-up".')
+              'discovery, not the node (see the bare subscriber); docs/node.md, "Start-up".')

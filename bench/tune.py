@@ -1,6 +1,6 @@
 """Tuner figures: the cost of one trial, and a default run on the bundled bag.
 
-Also the trade-off table of the README: lag, error and noise of one-parameter
+Also the trade-off table of docs/benchmarks.md: lag, error and noise of one-parameter
 changes from eq. 32, measured on the bundled bag.
 
 Targets (issue #8): one trial (one pass of the compiled cascade and the
@@ -53,7 +53,7 @@ def ten_minutes() -> data.Recording:
     return recording
 
 
-#: One-at-a-time changes from eq. 32 for the trade-off table of the README.
+#: One-at-a-time changes from eq. 32 for the trade-off table of docs/benchmarks.md.
 SWEEP = (('theta_1', (0.99, 0.995, 0.999)), ('lambda_1', (52.5, 840.0)),
          ('lambda_2', (52.5, 840.0)), ('alpha', (0.9, 0.99)), ('theta_2', (0.99, 0.9999)),
          ('lambda_3', (131.0, 2100.0)), ('lambda_4', (131.0, 2100.0)))

@@ -90,7 +90,7 @@ class PostgresServer:
 
     @property
     def url(self) -> str:
-        """The storage URL of the database, in the README's form."""
+        """The storage URL of the database, in docs/tuning.md's form."""
         return (f'postgresql+psycopg://{self.user}:{self.password}@127.0.0.1:{self.port}/'
                 f'{self.database}')
 

@@ -174,7 +174,7 @@ def _kalman_samples() -> Callable[..., int]:
 
 
 #: How the tuner samples each SIHD-2 parameter, in units that mean the same at
-#: every rate (a dense-search study at 30 Hz–1 kHz: README, Tuning):
+#: every rate (a dense-search study at 30 Hz–1 kHz: docs/benchmarks.md):
 #:
 #: * θa through (1 − θa)/h: inside its first projector domain a stage corrects
 #:   z1 by (1 − θa)·e per step, a gain per second of (1 − θa)/h; the velocity

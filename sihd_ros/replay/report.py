@@ -71,7 +71,7 @@ class StaleCount:
 
 @dataclass(frozen=True)
 class InputSummary:
-    """Sample count, duration, rate, jitter, gaps and rejections of the input (README)."""
+    """Sample count, duration, rate, jitter, gaps and rejections of the input (docs/replay.md)."""
 
     messages: int
     samples: int

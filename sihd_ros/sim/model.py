@@ -1,7 +1,7 @@
 """CRAFT geometry and its inverse geometric model with exact derivatives.
 
 Every assumption that the paper does not give is a field of :class:`Craft`
-with its default here, and listed in the README:
+with its default here, and listed in docs/simulator.md:
 
 * frame 4 m × 3.5 m × 2.7 m (paper), origin at the centre of the floor;
 * cable exit points (pulleys): two near each top corner of the frame,

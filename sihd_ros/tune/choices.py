@@ -17,7 +17,7 @@ from sihd_ros.estimator.registry import DEFAULT
 REFERENCES = ('auto', 'truth', 'measured', 'smoother', 'diop')
 #: ``--tune all``: the paper's eight but μ, which only rescales every λ, and the
 #: velocity stage's second projector θ1b apart from θ1 (eq. 27 names two; at
-#: 30 Hz the velocity error falls 2.8× with it: README, Tuning).
+#: 30 Hz the velocity error falls 2.8× with it: docs/benchmarks.md).
 ALL = ('alpha', 'lambda_1', 'lambda_2', 'theta_1', 'theta_1b', 'lambda_3', 'lambda_4',
        'theta_2')
 #: ``--objective``: the quantities of the error.

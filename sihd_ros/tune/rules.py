@@ -1,6 +1,6 @@
 """The scoring rules: which reference rows are scored, steady, at rest and held out.
 
-The rules (all documented in the README's Tuning section):
+The rules (all documented in docs/tuning.md):
 
 * **Start-up**: the first :data:`TRANSIENT` s of a recording are left out.
 * **Steps**: a step is a reference sample where any moving joint's reference

@@ -1,4 +1,4 @@
-"""Distributed tuning on a real PostgreSQL server, as the README's "More than one machine".
+"""Distributed tuning on a real PostgreSQL server, as docs/tuning.md's "More than one machine".
 
 The server is a throwaway one (``tools/postgres_server.py``): a temporary directory, a free
 loopback port, password authentication; run as the ``postgres`` user when the suite runs
