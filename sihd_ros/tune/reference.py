@@ -90,7 +90,7 @@ def reference_values(kind: str, states: JointStates, truth: Optional[GroundTruth
     if kind == 'measured':
         assert states.motor_velocities is not None  # choose_reference made sure
         # A drive measures velocity only: the acceleration is judged against the
-        # smoother's, fit to the same angles (docs/tuning.md: "What the tuner writes, and what it judged").
+        # smoother's, fit to the same angles (docs/tuning.md, "What the tuner writes").
         return ReferenceValues(rows, {'velocity': states.motor_velocities / config.gear_ratio,
                                       'acceleration': smoothed()['acceleration']},
                                {'acceleration': _between(seconds, fit().acceleration_std)},
