@@ -31,7 +31,7 @@ from sihd_ros.sim.recording import simulate
 from sihd_ros.sim.scenarios import DEG, HOME
 from sihd_ros.sim.trajectory import moves
 
-from .test_processes import recorder, stop  # noqa: F401 - the fixture
+from .test_processes import stop
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 BIN = Path(sys.executable).parent
@@ -110,7 +110,7 @@ def offline(recording, switched_after: int, tuned: dict[str, Any]) -> dict[int, 
     return out
 
 
-def test_it_tunes_switches_while_moving_and_suggests(recorder, tmp_path):  # noqa: F811
+def test_it_tunes_switches_while_moving_and_suggests(recorder, tmp_path):
     recording = moving_recording(tmp_path / 'moving')
     node, executor = recorder
     watch = Watch(node)
@@ -169,7 +169,7 @@ def test_it_tunes_switches_while_moving_and_suggests(recorder, tmp_path):  # noq
     assert np.abs(recording.velocity[k - 25:k + 25, :2]).max() > 0.01, 'at rest at the switch'
 
 
-def test_a_robot_at_rest_is_waited_for(recorder, bag_factory, tmp_path):  # noqa: F811
+def test_a_robot_at_rest_is_waited_for(recorder, bag_factory, tmp_path):
     bag = bag_factory(tmp_path / 'static', scenario='static', seed=3)
     node, executor = recorder
     watch = Watch(node)
@@ -207,7 +207,7 @@ def children(pid: int) -> list[int]:
     return found
 
 
-def test_tune_service_then_sigint_mid_tuning_exits_cleanly(recorder, tmp_path):  # noqa: F811
+def test_tune_service_then_sigint_mid_tuning_exits_cleanly(recorder, tmp_path):
     from std_srvs.srv import Trigger
     moving_recording(tmp_path / 'moving', seconds=12.0)
     node, executor = recorder

@@ -15,28 +15,13 @@ import sys
 import time
 
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-from sihd_ros.ros.live import EstimateRecorder, spin_until
+from sihd_ros.ros.live import spin_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 #: What a stop must not print.
 CRASHES = ('Traceback', 'KeyboardInterrupt', 'terminate called', 'Fatal Python error')
-
-
-@pytest.fixture()
-def recorder():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = EstimateRecorder(name='test_stop_recorder', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    yield node, executor
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=context)
 
 
 def start_node(*parameters: str) -> subprocess.Popen:

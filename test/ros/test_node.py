@@ -210,15 +210,6 @@ def test_node_thread_safety_smoke(graph) -> None:
     thread.join()
 
 
-@pytest.fixture()
-def context():
-    """Provide a private rclpy context."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.shutdown(context=context)
-
-
 def spin_nodes(context, *nodes) -> SingleThreadedExecutor:
     executor = SingleThreadedExecutor(context=context)
     for n in nodes:

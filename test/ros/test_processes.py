@@ -11,28 +11,13 @@ import sys
 
 import numpy as np
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from sihd_ros.estimator.settings import ESTIMATORS, SETTINGS
-from sihd_ros.ros.live import EstimateRecorder, spin_until
+from sihd_ros.ros.live import spin_until
 import yaml
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
-
-
-@pytest.fixture()
-def recorder():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = EstimateRecorder(name='test_process_recorder', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    yield node, executor
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.shutdown(context=context)
 
 
 def stop(process: subprocess.Popen, sig=signal.SIGINT) -> tuple[int, str]:

@@ -29,14 +29,6 @@ START_NS = 1_800_000_000 * 1_000_000_000
 
 
 @pytest.fixture()
-def context():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    yield context
-    rclpy.shutdown(context=context)
-
-
-@pytest.fixture()
 def running(context):
     """Start a node with ``cli_args``; yield (node, client node, executor); stop them."""
     started = []
