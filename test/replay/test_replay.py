@@ -196,7 +196,7 @@ def test_truncated_bag_missing_topic_bad_yaml_and_joints(paper_bag, tmp_path, ca
     # A recorder killed a third of the way: what it wrote is replayed, and the report says so.
     out = tmp_path / 'recovered'
     assert main([str(truncated), '--out', str(out), '--no-plots']) == 0
-    assert 'warning: truncated_bag: recovered ' in capsys.readouterr().err
+    assert f'warning: bag {truncated}: truncated_bag: recovered ' in capsys.readouterr().err
     report = json.loads((out / 'report.json').read_text())
     (warning,) = [w for w in report['warnings'] if w['code'] == 'truncated_bag']
     assert f'recovered {report["input"]["messages"]} messages of /joint_states' in (

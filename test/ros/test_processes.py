@@ -309,7 +309,7 @@ def test_parameter_services_of_the_node_process(recorder):
 
 @pytest.mark.parametrize('command', ['sihd_node', 'sihd_play'])
 def test_help_prints_usage_without_starting_ros(command):
-    check = (f'import sys\nfrom sihd_ros.{"node_cli" if command == "sihd_node" else "player"} '
+    check = (f'import sys\nfrom sihd_ros.ros.{"node_cli" if command == "sihd_node" else "player"} '
              'import main\n'
              'try:\n    code = main(["--help"])\nexcept SystemExit as exit:\n'
              '    code = exit.code\n'
