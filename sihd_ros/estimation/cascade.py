@@ -21,8 +21,9 @@ class Cascade:
     once with :meth:`run` gives bit-identical results (same kernel).
 
     Args:
-        params: Cascade parameters; may be replaced later (``cascade.params =``),
-            taking effect from the next sample.
+        params: Cascade parameters; may be replaced later, taking effect from
+            the next sample: :meth:`retune` (bumpless) or ``cascade.params =``
+            (the state as it is).
         n_joints: Number of joints (0: none yet, e.g. a node waiting for its
             first message to learn them).
         h: Default step for :meth:`step` (s).
@@ -36,6 +37,7 @@ class Cascade:
         self.h = float(as_steps(h, (1, 1), np.ones(1, bool))[0, 0])
         self._state = np.zeros((self.n_joints, 4))
         self._pending = np.ones(self.n_joints, dtype=bool)
+        self._last_input = np.full(self.n_joints, np.nan)
         #: Count of samples whose error was inside the first projector's
         #: domain (E = 1), per joint, for stage 1 and stage 2.
         self.inside_count = np.zeros((self.n_joints, 2), dtype=np.int64)
@@ -57,7 +59,8 @@ class Cascade:
         #: The parameters and state in force, updated in place by the kernels: the
         #: fields of a :class:`~sihd_ros.estimation.kernel.CascadeState`.
         self.kernel_state: Fields = tuple(CascadeState(params.as_array(), self._state,
-                                                       self._pending, self.inside_count))
+                                                       self._pending, self.inside_count,
+                                                       self._last_input))
 
     @property
     def state(self) -> np.ndarray:
@@ -82,6 +85,7 @@ class Cascade:
             acceleration: Initial acceleration (stage-2 z2).
         """
         index = slice(None) if joints is None else np.asarray(joints)
+        self._last_input[index] = np.nan
         self._state[index, 1] = velocity
         self._state[index, 2] = velocity
         self._state[index, 3] = acceleration
@@ -90,6 +94,25 @@ class Cascade:
         else:
             self._state[index, 0] = position
             self._pending[index] = False
+
+    def retune(self, params: CascadeParams) -> None:
+        """Take new gains from the next sample, bumplessly: re-anchor each stage first.
+
+        Under one set of gains a stage's stored error (its next input minus
+        its z1) grows with that set's lag; new, stronger gains would correct
+        the lag of the old ones at once, a jump of the estimate. So when the
+        parameters change, each joint that has taken a sample since its last
+        reset starts the new gains from the state every set of gains holds on
+        a constant-rate input (zero error): stage 1 z1 = its last input + h·z2,
+        stage 2 z1 = stage-1 z2 + h·z2 (h: :attr:`h`, the nominal step); the
+        velocity and acceleration (the z2s) are kept.
+        """
+        if params != self._params:
+            anchored = ~self._pending & np.isfinite(self._last_input)
+            state = self._state[anchored]
+            self._state[anchored, 0] = self._last_input[anchored] + self.h * state[:, 1]
+            self._state[anchored, 2] = state[:, 1] + self.h * state[:, 3]
+        self.params = params
 
     def motion(self) -> JointMotion:
         """Return every joint's state: stage-1 z1, z2 and stage-2 z2 (a copy)."""

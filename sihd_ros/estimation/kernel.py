@@ -26,12 +26,15 @@ class CascadeState(NamedTuple):
         state: (J, 4) stage-1 z1, z2, stage-2 z1, z2.
         pending: (J,) bool, joints waiting for their first input.
         inside_count: (J, 2) counts of E = 1 per stage.
+        last_input: (J,) the last input stage 1 took (NaN: none since the
+            joint's last reset), which a change of gains re-anchors to.
     """
 
     coefficients: FloatArray
     state: FloatArray
     pending: BoolArray
     inside_count: IntArray
+    last_input: FloatArray
 
 
 @jit
@@ -110,7 +113,7 @@ def run_cascade(y: FloatArray, h: FloatArray, reset: BoolArray, filter_state: Fi
     """
     named = CascadeState(*filter_state)
     coefficients, state, pending = named.coefficients, named.state, named.pending
-    inside_count = named.inside_count
+    inside_count, last_input = named.inside_count, named.last_input
     alpha = coefficients[0]
     mu = coefficients[1]
     n_samples, n_joints = y.shape
@@ -118,6 +121,7 @@ def run_cascade(y: FloatArray, h: FloatArray, reset: BoolArray, filter_state: Fi
     for j in range(n_joints):
         z1a, z2a, z1b, z2b = state[j, 0], state[j, 1], state[j, 2], state[j, 3]
         waiting = pending[j]
+        last = last_input[j]
         inside_a = 0
         inside_b = 0
         for k in range(n_samples):
@@ -143,10 +147,12 @@ def run_cascade(y: FloatArray, h: FloatArray, reset: BoolArray, filter_state: Fi
                     z2a, z1b, z2b, step, alpha, mu, coefficients[6],
                     coefficients[7], coefficients[8], coefficients[9])
                 inside_b += inside
+            last = sample
             position[k, j] = z1a
             velocity[k, j] = z2a
             acceleration[k, j] = z2b
         state[j, 0], state[j, 1], state[j, 2], state[j, 3] = z1a, z2a, z1b, z2b
         pending[j] = waiting
+        last_input[j] = last
         inside_count[j, 0] += inside_a
         inside_count[j, 1] += inside_b

@@ -154,7 +154,7 @@ def _cascade_samples() -> Callable[..., int]:
 
 
 def _retune_cascade(cascade: Cascade, params: CascadeParams) -> bool:
-    cascade.params = params  # the gains take effect from the next sample
+    cascade.retune(params)  # from the next sample, each stage re-anchored (bumpless)
     return True
 
 

@@ -115,7 +115,9 @@ class WinchEstimator:
     def reconfigure(self, config: EstimatorConfig) -> Restart:
         """Apply a new configuration from the next sample.
 
-        SIHD-2 gains and the timing settings change in place. Another estimator,
+        SIHD-2 gains and the timing settings change in place, each stage
+        re-anchored where the gains change (bumpless:
+        :meth:`~sihd_ros.estimation.cascade.Cascade.retune`). Another estimator,
         or new Kalman parameters, take over each joint's state (angle, velocity,
         acceleration: :meth:`~sihd_ros.estimator.registry.Filter.motion`) in a new filter,
         which continues from the next sample; a joint that has no state yet
@@ -130,6 +132,7 @@ class WinchEstimator:
             self._start(config)
             return Restart.ALL
         method = ESTIMATORS[config.estimator]
+        self.filter.h = config.sample_period  # the step an in-place retune anchors with
         switch = (method is not self.method
                   or not method.retune(self.filter, method.params_of(config)))
         self._config = config
@@ -138,7 +141,6 @@ class WinchEstimator:
                                             self.filter.motion())
             self.method = method
             self._samples = method.samples()
-        self.filter.h = config.sample_period
         self.clock.configure(config.sample_period, config.max_gap, config.skip_stale)
         return Restart.SWITCH if switch else Restart.NONE
 

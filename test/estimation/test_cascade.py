@@ -209,3 +209,28 @@ def test_reference_stage_takes_numpy_scalars() -> None:
     assert got == want
     assert sihd2_stage(np.float64(-1.0), np.float64(-1.0), 0.0, H, 0.95, 1.0, stage) == (
         -1.0, 0.0)
+
+
+def test_retune_re_anchors_each_stage_where_the_gains_change() -> None:
+    """Stage 1 z1 = last input + h·z2, stage 2 z1 = stage-1 z2 + h·z2; z2s kept."""
+    rng = np.random.default_rng(3)
+    y = motion_signal(rng, 600)[:, None] + np.array([[0.0, 1.0, 2.0]])
+    y[-1, 2] = np.nan  # joint 2 skips the last sample: its last input is the one before
+    estimator = Cascade(CascadeParams.paper(), 4, H)  # joint 3: no sample yet
+    estimator.run(np.hstack([y, np.full((600, 1), np.nan)]))
+    before = estimator.state
+    last = np.array([y[-1, 0], y[-1, 1], y[-2, 2]])
+    estimator.retune(CascadeParams.paper())  # the same gains: the state as it is
+    np.testing.assert_array_equal(estimator.state, before)
+    stronger = CascadeParams.paper(lambda_2=6.7e5, theta_2=0.1)
+    estimator.retune(stronger)
+    assert estimator.params == stronger
+    after = estimator.state
+    np.testing.assert_array_equal(after[:3, 0], last + H * before[:3, 1])
+    np.testing.assert_array_equal(after[:3, 2], before[:3, 1] + H * before[:3, 3])
+    np.testing.assert_array_equal(after[:, [1, 3]], before[:, [1, 3]])
+    np.testing.assert_array_equal(after[3], before[3])  # waiting for its first sample
+    assert (np.abs(after[:3, 0] - before[:3, 0]) > 0).all()  # eq. 32's stage 1 lags
+    estimator.reset([0], position=5.0)  # a reset forgets the last input: nothing to anchor to
+    estimator.retune(CascadeParams.paper())
+    assert estimator.state[0, 0] == 5.0

@@ -324,3 +324,33 @@ def test_no_jump_at_a_switch_unlike_a_cold_restart(moving) -> None:
         assert (restarted[row] == 0.0).all()
         assert (np.abs(restarted[row] - velocity[row - 1]) > 1.5 * usual).all()
         assert (np.abs(restarted[after] - truth[after]).max(axis=0) > bound).any(), row
+
+
+def test_an_in_place_retune_is_bumpless_at_100_hz() -> None:
+    """eq. 32 to much stronger gains while every joint moves fast, as the auto-tuner does.
+
+    Eq. 32's stage 1 lags: the new gains would correct that stored error at once
+    (a jump of several of the usual steps). Re-anchored, the step at the switch
+    is no larger than the usual ones around it, and the error over the next
+    0.1 s no larger than eq. 32's there.
+    """
+    plan = [('hold', 0.2), ('move', 2.0, (0.6, 0.4, 1.5, 0.0, 0.0, 0.1)), ('hold', 0.2)]
+    recording = simulate(moves(plan, HOME), Measurement(sample_period=0.01), seed=5)
+    base = {'sample_period': 0.01}
+    stronger = {**base, 'alpha': 0.53, 'lambda_1': 3754.0, 'lambda_2': 6.7e5, 'theta_1': 0.94,
+                'theta_1b': 0.92, 'lambda_3': 3.0e6, 'lambda_4': 9.4e4, 'theta_2': 0.098}
+    row = int(np.searchsorted(recording.stamps_ns - recording.stamps_ns[0], 1.2e9))
+    assert np.abs(recording.velocity[row]).max() > 5.0
+    eq32 = WinchEstimator(EstimatorConfig.from_values(base)).process(
+        recording.stamps_ns, recording.encoder).estimate.velocity
+    estimator = WinchEstimator(EstimatorConfig.from_values(base))
+    head = estimator.process(recording.stamps_ns[:row], recording.encoder[:row])
+    assert estimator.reconfigure(EstimatorConfig.from_values(stronger)) == Restart.NONE
+    tail = estimator.process(recording.stamps_ns[row:], recording.encoder[row:])
+    velocity = np.concatenate([head.estimate.velocity, tail.estimate.velocity])
+    steps = np.abs(np.diff(velocity, axis=0))
+    usual = np.maximum(steps[row - 11:row - 1].max(axis=0), steps[row:row + 10].max(axis=0))
+    assert (steps[row - 1] <= usual).all(), (steps[row - 1], usual)
+    after = slice(row, row + 10)
+    error = np.sqrt(np.mean((velocity[after] - recording.velocity[after]) ** 2))
+    assert error <= np.sqrt(np.mean((eq32[after] - recording.velocity[after]) ** 2))
