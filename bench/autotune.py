@@ -35,12 +35,7 @@ def _publish_moving(source: Source, seconds: float, every_second) -> float:
     rng = np.random.default_rng(0)
     start = time.monotonic()
     for k in range(int(seconds * 1000)):
-        target = start + k * 1e-3
-        while (delay := target - time.monotonic()) > 0:
-            if delay > 3e-4:
-                source.executor.spin_once(timeout_sec=0.0)
-            else:
-                time.sleep(delay)
+        source.wait_until(start + k * 1e-3)
         now = time.time_ns()
         t = source.sent * 1e-3
         source.message.header.stamp.sec, source.message.header.stamp.nanosec = divmod(

@@ -106,6 +106,14 @@ class Source:
         return self.spin_until(lambda: self.recorder.subscription.get_publisher_count() > 0,
                                timeout)
 
+    def wait_until(self, target: float) -> None:
+        """Take estimates until the monotonic time ``target`` is near, then sleep the rest."""
+        while (delay := target - time.monotonic()) > 0:
+            if delay > 3e-4:
+                self.executor.spin_once(timeout_sec=0.0)
+            else:
+                time.sleep(delay)
+
     def publish(self, seconds: float, every_second: Optional[Callable[[int], None]] = None
                 ) -> float:
         """Publish wall-stamped samples at 1 kHz for ``seconds``; returns the wall time.
@@ -115,12 +123,7 @@ class Source:
         """
         start = time.monotonic()
         for k in range(int(seconds * 1000)):
-            target = start + k * 1e-3
-            while (delay := target - time.monotonic()) > 0:
-                if delay > 3e-4:
-                    self.executor.spin_once(timeout_sec=0.0)
-                else:
-                    time.sleep(delay)
+            self.wait_until(start + k * 1e-3)
             now = time.time_ns()
             self.message.header.stamp.sec, self.message.header.stamp.nanosec = divmod(
                 now, 10 ** 9)
