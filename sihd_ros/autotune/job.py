@@ -27,11 +27,14 @@ import tempfile
 import time
 import traceback
 from types import FrameType
-from typing import Any, Mapping, Optional
+from typing import Any, Mapping, Optional, TYPE_CHECKING
 
 import numpy as np
 
 from sihd_ros.estimator.registry import DEFAULT, KALMAN
+
+if TYPE_CHECKING:  # the tuner loads in the tuning process only
+    from sihd_ros.tune.report import HeldOutCheck
 
 __all__ = ['LOG_NAME', 'OUTPUT_FILES', 'start_tuning', 'TuningJob', 'TuningProcess',
            'TuningResult']
@@ -106,21 +109,19 @@ def write_window(path: Path, stamps_ns: np.ndarray, motor_angles: np.ndarray,
                      layout.encode(stamps_ns, motor_angles))
 
 
-def verdict(report: Mapping[str, Any], estimator: str) -> tuple[bool, Optional[float]]:
+def verdict(decision: HeldOutCheck, estimator: str) -> tuple[bool, Optional[float]]:
     """Whether ``tuned.yaml``'s set beat the base on held-out data, and its error ratio.
 
     The base is the running set (``tune()``'s ``paper`` method: the
     configuration's parameters). SIHD-2 wins when the decision kept the tuned
     set; the Kalman filter when its held-out error is below the base's.
     """
-    decision = report['decision']
-    if not decision['judged']:
+    if not decision.judged:
         return False, None
     method = KALMAN.name if estimator == KALMAN.name else 'tuned'
-    ratio = decision['held_out_error'][method]
-    ratio = None if ratio is None else float(ratio)
+    ratio = decision.held_out_error[method]
     if method == 'tuned':
-        return decision['written'] == 'tuned', ratio
+        return decision.written == 'tuned', ratio
     return ratio is not None and ratio < 1.0, ratio
 
 
@@ -142,7 +143,7 @@ def _tune(job: TuningJob) -> TuningResult:
         for name in OUTPUT_FILES:
             with atomic_output(job.output / name, force=True) as staged:
                 shutil.copyfile(Path(scratch) / 'out' / name, staged)
-    better, ratio = verdict(outcome.report.as_json(), outcome.choice.estimator)
+    better, ratio = verdict(outcome.report.decision, outcome.choice.estimator)
     # The node never switches to a set the tuner did not judge in every quantity it changes.
     better = better and outcome.judged_every_change
     judged = outcome.judged_quantities

@@ -12,6 +12,7 @@ from sihd_ros.autotune.job import TuningJob, TuningResult, verdict
 from sihd_ros.autotune.judged import unjudged
 from sihd_ros.autotune.machine import AutoTuner, AutoTuneSettings, default_output, Phase
 from sihd_ros.estimator.settings import SETTINGS
+from sihd_ros.tune.report import HeldOutCheck
 import yaml
 
 NAMES = ('a', 'b')
@@ -221,8 +222,8 @@ def test_stage_2_changes_need_a_judged_acceleration() -> None:
 
 
 def test_the_verdict_reads_the_written_estimator() -> None:
-    report = {'decision': {'judged': True, 'written': 'tuned',
-                           'held_out_error': {'paper': 1.0, 'tuned': 0.4, 'kalman': 1.2}}}
-    assert verdict(report, 'sihd2') == (True, 0.4)
-    assert verdict(report, 'kalman') == (False, 1.2)
-    assert verdict({'decision': {'judged': False}}, 'sihd2') == (False, None)
+    decision = HeldOutCheck('tuned', True, ('velocity',),
+                            {'paper': 1.0, 'tuned': 0.4, 'kalman': 1.2}, {})
+    assert verdict(decision, 'sihd2') == (True, 0.4)
+    assert verdict(decision, 'kalman') == (False, 1.2)
+    assert verdict(replace(decision, judged=False), 'sihd2') == (False, None)
