@@ -10,6 +10,7 @@
     max_gap: 0.05            # a longer gap (s) between a joint's samples resets it
     skip_stale: false        # true: skip samples repeating the previous position (new stamp)
     estimator: sihd2         # sihd2 (below) or kalman (the Kalman filter of kalman:)
+    switch_fade: 0.2         # s the estimates fade to a new filter warmed on the latest input
     # SIHD-2 stage 1 (velocity) and stage 2 (acceleration), shared alpha and mu.
     alpha: 0.95
     mu: 1.0

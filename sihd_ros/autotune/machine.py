@@ -197,6 +197,12 @@ class AutoTuner:
             self.window.add(stamp_ns, motor_angles)
             self.last_stamp = stamp_ns
 
+    def recent(self, seconds: float) -> Optional[tuple[np.ndarray, np.ndarray]]:
+        """Return the last ``seconds`` of the window (stamps, motor angles), None if empty."""
+        if self.window is None or not self.window.count:
+            return None
+        return self.window.latest(seconds)
+
     def close(self) -> None:
         """Stop a tuning under way (the node shuts down, or the mode turned off)."""
         if self._tuning is not None:

@@ -8,6 +8,7 @@ writes into arrays sized once: bounded memory, no allocation per message.
 from __future__ import annotations
 
 import math
+from typing import Optional
 
 import numpy as np
 
@@ -64,18 +65,20 @@ class InputWindow:
         first = self._stamps[(self._next - self.count) % self.capacity]
         return min(self.seconds, max(0.0, (int(last) - int(first)) * 1e-9))
 
-    def latest(self) -> tuple[np.ndarray, np.ndarray]:
+    def latest(self, seconds: Optional[float] = None) -> tuple[np.ndarray, np.ndarray]:
         """Return copies of the samples of the last ``seconds`` s, oldest first: stamps, angles.
 
-        Rows older than ``seconds`` before the newest stamp are left out (a
-        buffer sized for a faster rate holds more); a stamp going backwards
-        (a replayed source) starts the window again at that sample.
+        Rows older than ``seconds`` (default: the window's) before the newest
+        stamp are left out (a buffer sized for a faster rate holds more); a
+        stamp going backwards (a replayed source) starts the window again at
+        that sample.
         """
+        seconds = self.seconds if seconds is None else min(seconds, self.seconds)
         order = self._order()
         stamps = self._stamps[order]
         if stamps.size > 1:
             back = np.flatnonzero(np.diff(stamps) < 0)
             if back.size:
                 order, stamps = order[back[-1] + 1:], stamps[back[-1] + 1:]
-        keep = stamps >= stamps[-1] - round(self.seconds * 1e9) if stamps.size else stamps > 0
+        keep = stamps >= stamps[-1] - round(seconds * 1e9) if stamps.size else stamps > 0
         return stamps[keep], self._angles[order[keep]]

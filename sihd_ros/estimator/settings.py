@@ -165,6 +165,9 @@ SETTINGS: tuple[Setting, ...] = (
             'of the parameters below) or kalman (constant-acceleration Kalman filter, '
             "kalman.*); a change carries each joint's angle, velocity and acceleration "
             'into the new filter (bumpless)', choices=ESTIMATORS),
+    Setting('switch_fade', 0.2, 'Seconds over which the estimates fade from the old '
+            'filter to a new one warmed on the latest input, after a run-time change of the '
+            'estimator or its parameters with auto_tune on (0: at once)', 0.0, 60.0),
     _paper_setting('alpha', 'Homogeneity exponent of both stages (eq. 27); 1: a linear '
                    'observer (the Kalman family); smaller: homogeneous corrections'),
     _paper_setting('mu', 'Scaling gain of both stages (multiplies every lambda); larger: '
@@ -244,6 +247,7 @@ class EstimatorConfig:
     skip_stale: bool = False
     estimator: str = DEFAULT.name
     kalman: KalmanParams = KalmanParams()
+    switch_fade: float = 0.2
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> EstimatorConfig:
@@ -258,7 +262,7 @@ class EstimatorConfig:
         return cls(tuple(merged['joint_names']), float(merged['gear_ratio']),
                    float(merged['sample_period']), float(merged['max_gap']),
                    CascadeParams.paper(**paper), bool(merged['skip_stale']),
-                   merged['estimator'], kalman)
+                   merged['estimator'], kalman, float(merged['switch_fade']))
 
 
 #: Parameters rclpy declares on every node (never a misspelt setting).

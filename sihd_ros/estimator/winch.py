@@ -8,8 +8,9 @@ call :meth:`WinchEstimator.process`, so they give identical numbers.
 The estimator of the joints is an entry of :data:`~sihd_ros.estimator.registry.ESTIMATORS`
 (the ``estimator`` setting): SIHD-2 or the Kalman filter, each a streaming
 filter of the estimation core with its compiled one-call message path. A
-run-time switch from one to the other, or to a new Kalman noise model,
-carries each joint's state into the new filter (bumpless).
+run-time switch from one to the other, or to new parameters, carries each
+joint's state into the new filter, or, given the latest input, warms the new
+filter on it and fades the estimates over to it (bumpless).
 """
 
 from __future__ import annotations
@@ -24,12 +25,17 @@ import numpy as np
 from sihd_ros.estimation import Estimate
 from sihd_ros.estimation import timing
 from sihd_ros.estimation.arrays import Fields, FloatArray, IntArray
+from sihd_ros.estimation.fade import Fade
+from sihd_ros.estimation.motion import JointMotion
 from sihd_ros.estimation.sample import Work
-from sihd_ros.estimator.registry import ESTIMATORS
+from sihd_ros.estimator.registry import ESTIMATORS, Filter
 from sihd_ros.estimator.settings import EstimatorConfig
 
 #: Reason one joint's sample is skipped by the estimator (the message's reasons: mapping).
 NOT_ADVANCING = 'stamp_not_advancing'
+#: Seconds of the latest input a new filter is warmed on at a run-time switch: on
+#: the recordings measured, the tuned sets forget their start within 5 s.
+WARM_UP_SECONDS = 10.0
 
 
 @dataclass(frozen=True)
@@ -60,11 +66,14 @@ class Restart(enum.IntEnum):
     """What :meth:`WinchEstimator.reconfigure` did beyond changes in place (false: none)."""
 
     NONE = 0
-    #: Another estimator or Kalman noise model: a new filter continues from each
-    #: joint's state (bumpless); counters and the joints stay.
+    #: Another estimator or Kalman noise model in a new filter that continues
+    #: from each joint's state (bumpless); counters and the joints stay.
     SWITCH = 1
     #: Other joints or gear ratio: joints, filters and counters start afresh.
     ALL = 2
+    #: Another estimator or new parameters in a new filter warmed on the latest
+    #: input, the estimates fading to it (bumpless); counters and the joints stay.
+    WARM = 3
 
 
 class WinchEstimator:
@@ -96,6 +105,8 @@ class WinchEstimator:
         self._buffer_fields = tuple(self._buffers)
         #: Rejected messages and skipped samples, by reason.
         self.rejected: Counter[str] = Counter()
+        #: The old filter's lead the estimates still fade out after a switch.
+        self.fade: Optional[Fade] = None
 
     @property
     def config(self) -> EstimatorConfig:
@@ -112,17 +123,28 @@ class WinchEstimator:
         """(J, 2) samples inside each stage's first projector domain (SIHD-2), else None."""
         return self.method.inside_count(self.filter)
 
-    def reconfigure(self, config: EstimatorConfig) -> Restart:
+    def reconfigure(self, config: EstimatorConfig,
+                    recent: Optional[tuple[IntArray, FloatArray]] = None) -> Restart:
         """Apply a new configuration from the next sample.
 
-        SIHD-2 gains and the timing settings change in place, each stage
-        re-anchored where the gains change (bumpless:
-        :meth:`~sihd_ros.estimation.cascade.Cascade.retune`). Another estimator,
-        or new Kalman parameters, take over each joint's state (angle, velocity,
-        acceleration: :meth:`~sihd_ros.estimator.registry.Filter.motion`) in a new filter,
-        which continues from the next sample; a joint that has no state yet
-        still waits for its first. New joints or gear ratio restart everything
-        (the states would be in other units or order).
+        New joints or gear ratio restart everything (the states would be in
+        other units or order). Otherwise, when the estimator or its parameters
+        change and ``recent`` holds the latest input with a sample of every
+        joint that has a state, a new filter is warmed on it: it holds the state
+        it would have had it run all along, and the estimates fade from the old
+        filter's to it over ``switch_fade`` s (:class:`~sihd_ros.estimation.fade.Fade`).
+        Without such input, SIHD-2 gains change in place, each stage re-anchored
+        (:meth:`~sihd_ros.estimation.cascade.Cascade.retune`), and another
+        estimator or Kalman noise model takes over each joint's state (angle,
+        velocity, acceleration: :meth:`~sihd_ros.estimator.registry.Filter.motion`);
+        a joint that has no state yet waits for its first sample. Timing
+        settings change in place.
+
+        Args:
+            config: The configuration from the next sample.
+            recent: Stamps and motor angles (as :meth:`process` takes them) of
+                the messages this estimator took last, oldest first, ending
+                with its last one.
 
         Returns:
             What changed beyond parameters in place.
@@ -132,17 +154,46 @@ class WinchEstimator:
             self._start(config)
             return Restart.ALL
         method = ESTIMATORS[config.estimator]
+        changed = (method is not self.method
+                   or method.params_of(config) != method.params_of(self._config))
+        warmed = self._warmed(config, recent) if changed and recent is not None else None
         self.filter.h = config.sample_period  # the step an in-place retune anchors with
-        switch = (method is not self.method
-                  or not method.retune(self.filter, method.params_of(config)))
-        self._config = config
+        switch = warmed is not None or (
+            method is not self.method or not method.retune(self.filter, method.params_of(config)))
         if switch:
-            self.filter = method.configured(config, len(config.joint_names),
-                                            self.filter.motion())
+            new = warmed or method.configured(config, len(config.joint_names),
+                                              self.filter.motion())
+            self.fade = Fade.between(self._published(), new.motion(), config.switch_fade)
+            self.filter = new
             self.method = method
             self._samples = method.samples()
+        self._config = config
         self.clock.configure(config.sample_period, config.max_gap, config.skip_stale)
+        if warmed is not None:
+            return Restart.WARM
         return Restart.SWITCH if switch else Restart.NONE
+
+    def _published(self) -> JointMotion:
+        """Every joint's last estimate as published: the filter's state and any lead left."""
+        motion: JointMotion = self.filter.motion()
+        if self.fade is None:
+            return motion
+        angle, velocity, acceleration = self.fade.lead()
+        return JointMotion(motion.angle + angle, motion.velocity + velocity,
+                           motion.acceleration + acceleration, motion.known)
+
+    def _warmed(self, config: EstimatorConfig, recent: tuple[IntArray, FloatArray]
+                ) -> Optional[Filter]:
+        """Run ``config``'s filter over ``recent``; None if it leaves a joint without state."""
+        scratch = WinchEstimator(config)
+        scratch.process(*recent)
+        if (self.filter.initialised & ~scratch.filter.initialised).any():
+            return None
+        counts = scratch.inside_count
+        if counts is not None:
+            counts[:] = 0  # the counts are of the samples estimated live
+        warmed: Filter = scratch.filter
+        return warmed
 
     def reset(self) -> None:
         """Restart every joint's filter from its next sample (after homing, say).
@@ -152,6 +203,7 @@ class WinchEstimator:
         """
         self.filter = self.method.configured(self._config, len(self._config.joint_names))
         self.clock.state.has_last[:] = False
+        self.fade = None
 
     def process(self, stamps_ns: np.ndarray, motor_angles: np.ndarray) -> Result:
         """Estimate a block of messages.
@@ -166,7 +218,7 @@ class WinchEstimator:
         """
         angles = np.ascontiguousarray(motor_angles, dtype=np.float64)
         work = Work.empty(angles.shape)
-        self._run(np.asarray(stamps_ns, dtype=np.int64), angles, tuple(work))
+        self._run(np.asarray(stamps_ns, dtype=np.int64), angles, work)
         return Result(Estimate(work.position, work.velocity, work.acceleration), work.accepted,
                       work.status, work.steps, work.reset, work.angles)
 
@@ -174,20 +226,26 @@ class WinchEstimator:
         """Estimate one message (the node's path): :meth:`process` with T = 1, in buffers."""
         self._stamp[0] = stamp_ns
         self._angles[0] = motor_angles
-        self._run(self._stamp, self._angles, self._buffer_fields)
+        self._run(self._stamp, self._angles, self._buffers, self._buffer_fields)
         work = self._buffers
         return Result(Estimate(work.position.copy(), work.velocity.copy(),
                                work.acceleration.copy()),
                       work.accepted.copy(), work.status.copy(), work.steps.copy(),
                       work.reset.copy(), work.angles.copy())
 
-    def _run(self, stamps_ns: IntArray, motor_angles: FloatArray, work: Fields) -> None:
-        """Run the method's samples function over ``work`` (a :class:`Work`'s fields)."""
+    def _run(self, stamps_ns: IntArray, motor_angles: FloatArray, work: Work,
+             fields: Optional[Fields] = None) -> None:
+        """Run the method's samples function over ``work`` (``fields``: its fields), then fade."""
         rejected = self._samples(
             stamps_ns, motor_angles, self._config.gear_ratio, self._clock_fields,
-            tuple(self.clock.rules), self.status_count, work, self.filter.kernel_state)
+            tuple(self.clock.rules), self.status_count, fields or tuple(work),
+            self.filter.kernel_state)
         if rejected:
             self.rejected[NOT_ADVANCING] += rejected
+        if self.fade is not None and not self.fade.apply(
+                work.steps, work.accepted, work.reset,
+                (work.position, work.velocity, work.acceleration)):
+            self.fade = None
 
     @staticmethod
     def warm_up(estimator: str) -> None:

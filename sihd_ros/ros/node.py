@@ -40,7 +40,7 @@ from sihd_ros.autotune.machine import AutoTuner, AutoTuneSettings
 from sihd_ros.estimation import Estimate, timing
 from sihd_ros.estimator.settings import (BY_NAME, closest_setting, EstimatorConfig, Setting,
                                          SETTINGS, unknown_names)
-from sihd_ros.estimator.winch import Restart, WinchEstimator
+from sihd_ros.estimator.winch import Restart, WARM_UP_SECONDS, WinchEstimator
 from sihd_ros.messages import names
 from sihd_ros.messages.cdr import estimate_layouts, Layout
 from sihd_ros.messages.joint_states import JointStateDecoder
@@ -278,16 +278,19 @@ class SihdNode(Node):
             # Its kernels load (the first run after an install: compile) here, not in a
             # callback; samples arriving meanwhile wait in the input queue.
             WinchEstimator.warm_up(self.values['estimator'])
-        restart = self.estimator.reconfigure(EstimatorConfig.from_values(self.values))
+        restart = self.estimator.reconfigure(EstimatorConfig.from_values(self.values),
+                                             self.auto_tuner.recent(WARM_UP_SECONDS))
         self.auto_tuner.configure(self._auto_tune_settings(), self._tuned_joints())
-        if restart == Restart.SWITCH:
+        if restart in (Restart.SWITCH, Restart.WARM):
             after = self.estimator.method.label
             change = (f'estimator {before} -> {after}' if after != before
                       else f'new {after} parameters')
             self.switches += 1
             self._reconfigured = f'bumpless switch ({change})'
-            self.get_logger().info(f'{self._reconfigured}: each joint continues from its '
-                                   'angle, velocity and acceleration')
+            how = (f'warmed on the last {WARM_UP_SECONDS:g} s of input, the estimates fade to '
+                   f'it over {self.values["switch_fade"]:g} s' if restart == Restart.WARM else
+                   'each joint continues from its angle, velocity and acceleration')
+            self.get_logger().info(f'{self._reconfigured}: {how}')
             self._period_start = self._snapshot()
         elif restart == Restart.ALL:
             self.decoder = self._decoder()

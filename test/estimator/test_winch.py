@@ -354,3 +354,96 @@ def test_an_in_place_retune_is_bumpless_at_100_hz() -> None:
     after = slice(row, row + 10)
     error = np.sqrt(np.mean((velocity[after] - recording.velocity[after]) ** 2))
     assert error <= np.sqrt(np.mean((eq32[after] - recording.velocity[after]) ** 2))
+
+
+def warm_switching(recording: Recording, configs: list[EstimatorConfig], seconds: float
+                   ) -> tuple[list[Result], list[int], list[slice]]:
+    """:func:`run_switching`, each switch warmed on the last ``seconds`` of input."""
+    elapsed = (recording.stamps_ns - recording.stamps_ns[0]) * 1e-9
+    rows = [int(np.searchsorted(elapsed, t)) for t in SWITCH_TIMES]
+    estimator = WinchEstimator(configs[0])
+    results, recent = [], []
+    for i, (start, stop) in enumerate(zip([0, *rows], [*rows, elapsed.size])):
+        if i:
+            window = slice(int(np.searchsorted(elapsed, elapsed[start - 1] - seconds)), start)
+            recent.append(window)
+            assert estimator.reconfigure(configs[i], (recording.stamps_ns[window],
+                                                      recording.encoder[window])) == Restart.WARM
+        results.append(estimator.process(recording.stamps_ns[start:stop],
+                                         recording.encoder[start:stop]))
+    return results, rows, recent
+
+
+def test_a_warm_switch_fades_into_the_target_filter_run_over_the_recent_input(moving) -> None:
+    """Each switch: the target filter as if it had run over the recent input, plus the fade.
+
+    Within ``switch_fade`` of a switch the estimates differ from that filter's by
+    the old filter's lead at the switch times 1 − (time since the switch)/fade;
+    after it they are that filter's, bit for bit.
+    """
+    configs = switch_configs()
+    results, rows, recent = warm_switching(moving, configs, 0.6)
+    fade_rows = int(round(configs[1].switch_fade / configs[1].sample_period))
+    for i, (row, window) in enumerate(zip(rows, recent)):
+        target = WinchEstimator(configs[i + 1])
+        last = target.process(moving.stamps_ns[window], moving.encoder[window]).estimate
+        stop = rows[i + 1] if i + 1 < len(rows) else moving.stamps_ns.size
+        want = target.process(moving.stamps_ns[row:stop], moving.encoder[row:stop]).estimate
+        got, before = results[i + 1].estimate, results[i].estimate
+        weight = np.clip(1 - np.arange(1, stop - row + 1) / fade_rows, 0, None)[:, None]
+        for name in ('position', 'velocity', 'acceleration'):
+            lead = getattr(before, name)[-1] - getattr(last, name)[-1]
+            np.testing.assert_allclose(getattr(got, name) - getattr(want, name), weight * lead,
+                                       rtol=1e-9, atol=1e-9)
+            np.testing.assert_array_equal(getattr(got, name)[fade_rows:],
+                                          getattr(want, name)[fade_rows:])
+        assert (results[i + 1].status == timing.ACCEPTED).all()  # no joint started again
+        # Continuous: the step at the switch is one of the usual ones.
+        velocity = np.concatenate([before.velocity[-50:], got.velocity[:50]])
+        steps = np.abs(np.diff(velocity, axis=0))
+        assert (steps[49] <= 1.5 * np.delete(steps, 49, axis=0).max(axis=0)).all(), row
+
+
+def test_a_warm_switch_at_100_hz_beats_eq32_from_its_first_half_second() -> None:
+    """eq. 32 to the stronger gains of the in-place test, warmed: better at once, no jump.
+
+    The step at the switch is within 1.5 times the usual ones around it, and
+    the error over the next 0.5 s below half eq. 32's there (0.38 measured;
+    the state carried in place: 0.77).
+    """
+    plan = [('hold', 0.2), ('move', 3.0, (0.6, 0.4, 1.5, 0.0, 0.0, 0.1)), ('hold', 0.2)]
+    recording = simulate(moves(plan, HOME), Measurement(sample_period=0.01), seed=5)
+    base = {'sample_period': 0.01}
+    stronger = {**base, 'alpha': 0.53, 'lambda_1': 3754.0, 'lambda_2': 6.7e5, 'theta_1': 0.94,
+                'theta_1b': 0.92, 'lambda_3': 3.0e6, 'lambda_4': 9.4e4, 'theta_2': 0.098}
+    row = int(np.searchsorted(recording.stamps_ns - recording.stamps_ns[0], 1.5e9))
+    assert np.abs(recording.velocity[row]).max() > 5.0
+    eq32 = WinchEstimator(EstimatorConfig.from_values(base)).process(
+        recording.stamps_ns, recording.encoder).estimate.velocity
+    estimator = WinchEstimator(EstimatorConfig.from_values(base))
+    head = estimator.process(recording.stamps_ns[:row], recording.encoder[:row])
+    assert estimator.reconfigure(EstimatorConfig.from_values(stronger), (
+        recording.stamps_ns[:row], recording.encoder[:row])) == Restart.WARM
+    tail = estimator.process(recording.stamps_ns[row:], recording.encoder[row:])
+    velocity = np.concatenate([head.estimate.velocity, tail.estimate.velocity])
+    steps = np.abs(np.diff(velocity, axis=0))
+    usual = np.maximum(steps[row - 11:row - 1].max(axis=0), steps[row:row + 10].max(axis=0))
+    assert (steps[row - 1] <= 1.5 * usual).all(), (steps[row - 1], usual)
+    after = slice(row, row + 50)
+    error = np.sqrt(np.mean((velocity[after] - recording.velocity[after]) ** 2))
+    assert error < 0.5 * np.sqrt(np.mean((eq32[after] - recording.velocity[after]) ** 2))
+
+
+def test_recent_input_without_every_joint_carries_the_state_instead() -> None:
+    config = EstimatorConfig.from_values({'joint_names': ['a', 'b']})
+    stamps = np.arange(1, 11, dtype=np.int64) * 10 ** 6
+    angles = np.cumsum(np.ones((10, 2)), axis=0) * 1e-3
+    estimator = WinchEstimator(config)
+    estimator.process(stamps, angles)
+    recent = angles.copy()
+    recent[:, 1] = np.nan  # joint b has a state but no sample in the recent input
+    kalman = EstimatorConfig.from_values({'joint_names': ['a', 'b'], 'estimator': 'kalman'})
+    assert estimator.reconfigure(kalman, (stamps, recent)) == Restart.SWITCH
+    assert estimator.fade is None and estimator.filter.initialised.all()
+    # Nothing changed: nothing to warm.
+    assert estimator.reconfigure(kalman, (stamps, angles)) == Restart.NONE

@@ -3,7 +3,8 @@
 One node applies, one suggests; both tune on the same input, each in a process
 of its own. The applying node switches while the robot moves: its estimates
 equal, sample for sample, the estimator run offline with eq. 32 up to the
-switch and with the written tuned.yaml after it; its parameters then equal
+switch and, after it, with the written tuned.yaml warmed on the node's latest
+input and faded into (the same reconfigure); its parameters then equal
 that file. The suggesting one writes its files and keeps its parameters. A
 recording at rest: no tuning, the diagnostics say the node waits for motion.
 """
@@ -22,8 +23,9 @@ import numpy as np
 import pytest
 from rcl_interfaces.srv import GetParameters
 from rclpy.parameter import parameter_value_to_python
-from sihd_ros.estimator.settings import EstimatorConfig, load_parameters, SETTINGS
-from sihd_ros.estimator.winch import WinchEstimator
+from sihd_ros.autotune.window import InputWindow
+from sihd_ros.estimator.settings import BY_NAME, EstimatorConfig, load_parameters, SETTINGS
+from sihd_ros.estimator.winch import Restart, WARM_UP_SECONDS, WinchEstimator
 from sihd_ros.ros.live import spin_until
 from sihd_ros.sim.cli import write_recording
 from sihd_ros.sim.measurement import Measurement
@@ -38,17 +40,21 @@ BIN = Path(sys.executable).parent
 RATE = 250.0
 JOINTS = ['winch_1', 'winch_2']
 WINDOW = 6.0
+MAX_RATE = BY_NAME['auto_tune.max_rate'].default
 #: The estimator settings the nodes start with.
 STARTED = {**{s.name: s.default for s in SETTINGS if s.estimator}, 'sample_period': 1 / RATE}
 
 
 def moving_recording(path: Path, seconds: float = 90.0):
-    """Back-and-forth moves of 1.5 s with 0.5 s pauses at 250 Hz; writes the bag."""
+    """Back-and-forth moves of 1.5 s with 0.2 s pauses at 250 Hz; writes the bag.
+
+    A pause is shorter than the 0.2 s around the switch the test checks for motion.
+    """
     plan: list[Any] = [('hold', 1.0)]
-    for k in range(int((seconds - 1.0) / 2.0)):
+    for k in range(int((seconds - 1.0) / 1.7)):
         sign = 1 if k % 2 == 0 else -1
         plan += [('move', 1.5, (0.3 * sign, 0.2 * sign, 1.2 + 0.1 * sign, 0.0, 0.0,
-                                5 * DEG * sign)), ('hold', 0.5)]
+                                5 * DEG * sign)), ('hold', 0.2)]
     measurement = Measurement(sample_period=1 / RATE)
     recording = simulate(moves(plan, HOME), measurement, 11)
     write_recording(recording, path, measurement.sample_period, RATE, pose_rate=0.0)
@@ -100,7 +106,11 @@ def offline(recording, switched_after: int, tuned: dict[str, Any]) -> dict[int, 
     stamps, angles = recording.stamps_ns, recording.encoder[:, columns]
     split = int(np.searchsorted(stamps, switched_after, side='right'))
     before = estimator.process(stamps[:split], angles[:split])
-    estimator.reconfigure(EstimatorConfig.from_values({**values, **tuned}))
+    window = InputWindow(len(JOINTS), WINDOW, MAX_RATE)  # the node's, as it was at the switch
+    for stamp, row in zip(stamps[:split], angles[:split]):
+        window.add(int(stamp), row)
+    assert estimator.reconfigure(EstimatorConfig.from_values({**values, **tuned}),
+                                 window.latest(WARM_UP_SECONDS)) == Restart.WARM
     after = estimator.process(stamps[split:], angles[split:])
     out = {}
     for part, rows in ((before, stamps[:split]), (after, stamps[split:])):
