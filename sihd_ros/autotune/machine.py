@@ -23,7 +23,7 @@ import numpy as np
 from sihd_ros.autotune.job import start_tuning, TuningJob, TuningResult
 from sihd_ros.autotune.judged import touched, unjudged
 from sihd_ros.autotune.window import InputWindow
-from sihd_ros.estimator.registry import DEFAULT
+from sihd_ros.estimator.registry import DEFAULT, KALMAN
 from sihd_ros.estimator.settings import BY_NAME, load_parameters
 
 __all__ = ['AutoTuner', 'AutoTuneSettings', 'default_output', 'Phase', 'Proposal', 'Status']
@@ -141,6 +141,7 @@ class AutoTuner:
         self._tuning: Optional[Tuning] = None
         self._base: dict[str, Any] = {}
         self._tuned_seconds = 0.0
+        self._last_duration = math.nan  # wall time (s) of the last tuning that ended
         self._next_try: Optional[float] = -math.inf  # None: no more automatic tunings
         self._checked = -math.inf
         self.tunings = 0
@@ -161,7 +162,7 @@ class AutoTuner:
             'window_target_s': self.settings.seconds, 'tunings': self.tunings,
             'last_held_out_ratio': math.nan if self.ratio is None else self.ratio,
             'output': str(self.settings.output),
-            'tuning_s': math.nan if self._tuning is None else self._tuning.elapsed,
+            'tuning_s': self._last_duration if self._tuning is None else self._tuning.elapsed,
             'switched_after_stamp_ns': self.switched_after or 0,
         }
         return Status(self._status.phase, self._status.message, self._status.level,
@@ -281,6 +282,7 @@ class AutoTuner:
 
     def _follow(self, tuning: Tuning, running: Mapping[str, Any], now: float
                 ) -> Optional[Proposal]:
+        self._last_duration = tuning.elapsed
         if tuning.elapsed > self.settings.timeout:
             tuning.stop()
             self._finish(now, retry=False)
@@ -318,7 +320,11 @@ class AutoTuner:
         changes = {name: value for name, value in estimator_values(tuned).items()
                    if running.get(name) != value}
         refused = unjudged(changes, result.judged)
-        if not result.better:
+        if running.get('estimator') == KALMAN.name:
+            # tune()'s held-out base is the configuration's SIHD-2 set, not the running filter.
+            reason = ('the node runs the Kalman filter, and the held-out check compared the '
+                      'tuned set with the SIHD-2 parameters, not with it')
+        elif not result.better:
             reason = f'the tuned set did not beat the running one ({_ratio_text(result.ratio)})'
         elif not changes:
             reason = 'the tuned set is the running one'

@@ -227,3 +227,27 @@ def test_the_verdict_reads_the_written_estimator() -> None:
     assert verdict(decision, 'sihd2') == (True, 0.4)
     assert verdict(decision, 'kalman') == (False, 1.2)
     assert verdict(replace(decision, judged=False), 'sihd2') == (False, None)
+
+
+def test_a_node_running_the_kalman_filter_keeps_it(tmp_path) -> None:
+    """The held-out base is the SIHD-2 set: it did not judge against the running Kalman filter."""
+    h = Harness(tmp_path)
+    h.feed(5.0)
+    kalman = {**RUNNING, 'estimator': 'kalman'}
+    h.step(kalman)
+    h.tunings[0].done = True
+    assert h.step(kalman) is None
+    status = h.tuner.status
+    assert status.phase is Phase.KEPT and 'runs the Kalman filter' in status.message
+
+
+def test_the_status_gives_the_last_tuning_s_duration(tmp_path) -> None:
+    h = Harness(tmp_path)
+    assert np.isnan(h.tuner.status.values['tuning_s'])
+    h.feed(5.0)
+    h.step()
+    h.tunings[0].elapsed = 12.5
+    assert h.tuner.status.values['tuning_s'] == 12.5  # under way
+    h.tunings[0].done = True
+    h.tuner.applied(h.step())
+    assert h.tuner.status.values['tuning_s'] == 12.5  # the last one's, once applied
