@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 
@@ -326,6 +328,53 @@ def test_no_jump_at_a_switch_unlike_a_cold_restart(moving) -> None:
         assert (np.abs(restarted[after] - truth[after]).max(axis=0) > bound).any(), row
 
 
+@dataclass(frozen=True)
+class FastSwitch:
+    """Eq. 32 at 100 Hz on a fast move, and the much stronger gains tuned for such moves."""
+
+    recording: Recording
+    base: dict[str, float]
+    stronger: dict[str, float]
+    row: int  # the switch, every joint moving
+    eq32: np.ndarray  # eq. 32's velocity over the whole recording
+
+
+def fast_switch(move: float, at: float) -> FastSwitch:
+    """Simulate a move of ``move`` s after 0.2 s at rest, the switch ``at`` s in."""
+    plan = [('hold', 0.2), ('move', move, (0.6, 0.4, 1.5, 0.0, 0.0, 0.1)), ('hold', 0.2)]
+    recording = simulate(moves(plan, HOME), Measurement(sample_period=0.01), seed=5)
+    base = {'sample_period': 0.01}
+    stronger = {**base, 'alpha': 0.53, 'lambda_1': 3754.0, 'lambda_2': 6.7e5, 'theta_1': 0.94,
+                'theta_1b': 0.92, 'lambda_3': 3.0e6, 'lambda_4': 9.4e4, 'theta_2': 0.098}
+    row = int(np.searchsorted(recording.stamps_ns - recording.stamps_ns[0], at * 1e9))
+    assert np.abs(recording.velocity[row]).max() > 5.0
+    eq32 = WinchEstimator(EstimatorConfig.from_values(base)).process(
+        recording.stamps_ns, recording.encoder).estimate.velocity
+    return FastSwitch(recording, base, stronger, row, eq32)
+
+
+def switched_velocity(fast: FastSwitch, warm: bool) -> tuple[np.ndarray, Restart]:
+    """Eq. 32, then the stronger gains from ``fast.row`` (warmed on all before it, or not)."""
+    recording, row = fast.recording, fast.row
+    estimator = WinchEstimator(EstimatorConfig.from_values(fast.base))
+    head = estimator.process(recording.stamps_ns[:row], recording.encoder[:row])
+    restart = estimator.reconfigure(EstimatorConfig.from_values(fast.stronger), (
+        recording.stamps_ns[:row], recording.encoder[:row]) if warm else None)
+    tail = estimator.process(recording.stamps_ns[row:], recording.encoder[row:])
+    return np.concatenate([head.estimate.velocity, tail.estimate.velocity]), restart
+
+
+def step_and_error(fast: FastSwitch, velocity: np.ndarray, seconds: float
+                   ) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Step at the switch, the usual steps 0.1 s around it, RMSE over ``seconds`` and eq. 32's."""
+    row, truth = fast.row, fast.recording.velocity
+    steps = np.abs(np.diff(velocity, axis=0))
+    usual = np.maximum(steps[row - 11:row - 1].max(axis=0), steps[row:row + 10].max(axis=0))
+    after = slice(row, row + int(round(seconds / 0.01)))
+    return (steps[row - 1], usual, float(np.sqrt(np.mean((velocity[after] - truth[after]) ** 2))),
+            float(np.sqrt(np.mean((fast.eq32[after] - truth[after]) ** 2))))
+
+
 def test_an_in_place_retune_is_bumpless_at_100_hz() -> None:
     """eq. 32 to much stronger gains while every joint moves fast, as the auto-tuner does.
 
@@ -334,26 +383,12 @@ def test_an_in_place_retune_is_bumpless_at_100_hz() -> None:
     is no larger than the usual ones around it, and the error over the next
     0.1 s no larger than eq. 32's there.
     """
-    plan = [('hold', 0.2), ('move', 2.0, (0.6, 0.4, 1.5, 0.0, 0.0, 0.1)), ('hold', 0.2)]
-    recording = simulate(moves(plan, HOME), Measurement(sample_period=0.01), seed=5)
-    base = {'sample_period': 0.01}
-    stronger = {**base, 'alpha': 0.53, 'lambda_1': 3754.0, 'lambda_2': 6.7e5, 'theta_1': 0.94,
-                'theta_1b': 0.92, 'lambda_3': 3.0e6, 'lambda_4': 9.4e4, 'theta_2': 0.098}
-    row = int(np.searchsorted(recording.stamps_ns - recording.stamps_ns[0], 1.2e9))
-    assert np.abs(recording.velocity[row]).max() > 5.0
-    eq32 = WinchEstimator(EstimatorConfig.from_values(base)).process(
-        recording.stamps_ns, recording.encoder).estimate.velocity
-    estimator = WinchEstimator(EstimatorConfig.from_values(base))
-    head = estimator.process(recording.stamps_ns[:row], recording.encoder[:row])
-    assert estimator.reconfigure(EstimatorConfig.from_values(stronger)) == Restart.NONE
-    tail = estimator.process(recording.stamps_ns[row:], recording.encoder[row:])
-    velocity = np.concatenate([head.estimate.velocity, tail.estimate.velocity])
-    steps = np.abs(np.diff(velocity, axis=0))
-    usual = np.maximum(steps[row - 11:row - 1].max(axis=0), steps[row:row + 10].max(axis=0))
-    assert (steps[row - 1] <= usual).all(), (steps[row - 1], usual)
-    after = slice(row, row + 10)
-    error = np.sqrt(np.mean((velocity[after] - recording.velocity[after]) ** 2))
-    assert error <= np.sqrt(np.mean((eq32[after] - recording.velocity[after]) ** 2))
+    fast = fast_switch(2.0, 1.2)
+    velocity, restart = switched_velocity(fast, warm=False)
+    assert restart == Restart.NONE
+    step, usual, error, eq32 = step_and_error(fast, velocity, 0.1)
+    assert (step <= usual).all(), (step, usual)
+    assert error <= eq32
 
 
 def warm_switching(recording: Recording, configs: list[EstimatorConfig], seconds: float
@@ -408,30 +443,18 @@ def test_a_warm_switch_at_100_hz_beats_eq32_from_its_first_half_second() -> None
     """eq. 32 to the stronger gains of the in-place test, warmed: better at once, no jump.
 
     The step at the switch is within 1.5 times the usual ones around it, and
-    the error over the next 0.5 s below half eq. 32's there (0.38 measured;
-    the state carried in place: 0.77).
+    the error over the next 0.5 s below half eq. 32's there (0.38 measured),
+    where the state carried in place is not (0.77: the new gains take longer
+    than 0.5 s to work off eq. 32's lag).
     """
-    plan = [('hold', 0.2), ('move', 3.0, (0.6, 0.4, 1.5, 0.0, 0.0, 0.1)), ('hold', 0.2)]
-    recording = simulate(moves(plan, HOME), Measurement(sample_period=0.01), seed=5)
-    base = {'sample_period': 0.01}
-    stronger = {**base, 'alpha': 0.53, 'lambda_1': 3754.0, 'lambda_2': 6.7e5, 'theta_1': 0.94,
-                'theta_1b': 0.92, 'lambda_3': 3.0e6, 'lambda_4': 9.4e4, 'theta_2': 0.098}
-    row = int(np.searchsorted(recording.stamps_ns - recording.stamps_ns[0], 1.5e9))
-    assert np.abs(recording.velocity[row]).max() > 5.0
-    eq32 = WinchEstimator(EstimatorConfig.from_values(base)).process(
-        recording.stamps_ns, recording.encoder).estimate.velocity
-    estimator = WinchEstimator(EstimatorConfig.from_values(base))
-    head = estimator.process(recording.stamps_ns[:row], recording.encoder[:row])
-    assert estimator.reconfigure(EstimatorConfig.from_values(stronger), (
-        recording.stamps_ns[:row], recording.encoder[:row])) == Restart.WARM
-    tail = estimator.process(recording.stamps_ns[row:], recording.encoder[row:])
-    velocity = np.concatenate([head.estimate.velocity, tail.estimate.velocity])
-    steps = np.abs(np.diff(velocity, axis=0))
-    usual = np.maximum(steps[row - 11:row - 1].max(axis=0), steps[row:row + 10].max(axis=0))
-    assert (steps[row - 1] <= 1.5 * usual).all(), (steps[row - 1], usual)
-    after = slice(row, row + 50)
-    error = np.sqrt(np.mean((velocity[after] - recording.velocity[after]) ** 2))
-    assert error < 0.5 * np.sqrt(np.mean((eq32[after] - recording.velocity[after]) ** 2))
+    fast = fast_switch(3.0, 1.5)
+    velocity, restart = switched_velocity(fast, warm=True)
+    assert restart == Restart.WARM
+    step, usual, error, eq32 = step_and_error(fast, velocity, 0.5)
+    assert (step <= 1.5 * usual).all(), (step, usual)
+    assert error < 0.5 * eq32
+    carried = step_and_error(fast, switched_velocity(fast, warm=False)[0], 0.5)
+    assert carried[2] > 0.5 * eq32
 
 
 def test_recent_input_without_every_joint_carries_the_state_instead() -> None:
