@@ -54,8 +54,8 @@ def live(output: Path) -> None:
     node = start_node('auto_tune.mode:=apply', f'auto_tune.seconds:={WINDOW}',
                       f'auto_tune.output:={output}')
     source = Source('bench_autotune')
-    # Per second: wall time, node CPU, auto-tune state, estimator key/values, sent, came back.
-    seconds: list[tuple[float, float, str, dict, int, int]] = []
+    # Per second: wall time, node CPU, auto-tune state, estimator key/values, sent.
+    seconds: list[tuple[float, float, str, dict, int]] = []
 
     def every_second(k: int) -> bool:
         diagnostics = source.diagnostics[-1] if source.diagnostics else None
@@ -63,8 +63,7 @@ def live(output: Path) -> None:
             kv.key: kv.value for kv in diagnostics.status[1].values}['state']
         values = {} if diagnostics is None else {kv.key: kv.value
                                                  for kv in diagnostics.status[0].values}
-        seconds.append((time.monotonic(), cpu_seconds(node.pid), state, values, source.sent,
-                        len(source.recorder.messages)))
+        seconds.append((time.monotonic(), cpu_seconds(node.pid), state, values, source.sent))
         return k > WINDOW + 5 and state not in ('tuning', 'collecting', '')
 
     try:
@@ -75,9 +74,10 @@ def live(output: Path) -> None:
         stop_node(node)
         source.close()
     final = {kv.key: kv.value for kv in source.diagnostics[-1].status[1].values}
-    print(f'node at 1 kHz, 8 joints, auto_tune.mode apply, {WINDOW:g} s window: '
-          f'{len(source.recorder.messages)} of {source.sent} estimates received; auto-tune '
-          f'ended {final["state"]!r} (held-out ratio {final["last_held_out_ratio"]})')
+    print(f'node at 1 kHz, 8 joints, auto_tune.mode apply, {WINDOW:g} s window: it received '
+          f'{source.last_diagnostics()["messages_received"]} of the {source.sent} samples sent '
+          f'(its last diagnostics), {len(source.recorder.messages)} estimates came back here; '
+          f'auto-tune ended {final["state"]!r} (held-out ratio {final["last_held_out_ratio"]})')
     for phase in ('collecting', 'tuning'):
         rows = [k for k in range(1, len(seconds)) if seconds[k][2] == phase
                 and seconds[k - 1][2] == phase]
@@ -91,11 +91,12 @@ def live(output: Path) -> None:
         sent = sum(seconds[k][4] - seconds[k - 1][4] for k in rows)
         taken = sum(int(seconds[k][3]['messages_received'])
                     - int(seconds[k - 1][3]['messages_received']) for k in rows)
-        back = sum(seconds[k][5] - seconds[k - 1][5] for k in rows)
+        # Estimates coming back lag their samples by up to the queue's backlog: only the
+        # totals above compare them with what was sent.
         print(f'  {phase} ({len(rows)} s): node CPU {100 * cpu / wall:.0f} % of one core; '
               f'callback CPU p50 {p50:.0f} us, p99 {p99:.0f} us (medians of the per-second '
               f'diagnostics); of {sent} samples sent, the node received {taken} (by its '
-              f'diagnostics, a second late), {back} estimates came back here', flush=True)
+              'diagnostics, a second late: the phase edges blur)', flush=True)
 
 
 def wall_times(spans: tuple[float, ...] = (30.0, 60.0, 120.0)) -> None:
