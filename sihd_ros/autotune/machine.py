@@ -198,6 +198,14 @@ class AutoTuner:
             self.window.add(stamp_ns, motor_angles)
             self.last_stamp = stamp_ns
 
+    def restart_window(self, reason: str) -> None:
+        """Forget the input so far (after ``~/reset``: homing moves the angles' origin)."""
+        if self.window is None:
+            return
+        self.window.clear()
+        if self._tuning is None:
+            self._say(Phase.COLLECTING, f'started again ({reason})')
+
     def recent(self, seconds: float) -> Optional[tuple[np.ndarray, np.ndarray]]:
         """Return the last ``seconds`` of the window (stamps, motor angles), None if empty."""
         if self.window is None or not self.window.count:

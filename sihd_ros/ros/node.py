@@ -303,6 +303,7 @@ class SihdNode(Node):
                   ) -> Trigger.Response:
         """``~/reset``: every joint's filter restarts from its next sample."""
         self.estimator.reset()
+        self.auto_tuner.restart_window('~/reset')
         self._note_reinitialised('~/reset')
         response.success = True
         response.message = self._reconfigured or ''

@@ -251,3 +251,16 @@ def test_the_status_gives_the_last_tuning_s_duration(tmp_path) -> None:
     h.tunings[0].done = True
     h.tuner.applied(h.step())
     assert h.tuner.status.values['tuning_s'] == 12.5  # the last one's, once applied
+
+
+def test_a_reset_starts_the_window_again(tmp_path) -> None:
+    h = Harness(tmp_path)
+    h.feed(5.0)
+    h.tuner.restart_window('~/reset')
+    assert h.tuner.recent(10.0) is None
+    assert h.tuner.status.phase is Phase.COLLECTING and '~/reset' in h.tuner.status.message
+    h.feed(2.0)
+    assert h.step() is None and not h.tunings  # 2 of 4 s: it collects again
+    h.feed(3.0)
+    h.step()
+    assert len(h.tunings) == 1  # a full window again
