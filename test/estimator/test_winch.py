@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 import pytest
@@ -229,27 +230,37 @@ def switch_configs() -> list[EstimatorConfig]:
         {**kalman, 'kalman.jerk_density': 60.0 ** 6 * r * 1e-3}, {})]
 
 
-def run_switching(recording: Recording, configs: list[EstimatorConfig], cold: bool = False
-                  ) -> tuple[list[Result], list[int]]:
-    """Run the configurations in turn, switching at :data:`SWITCH_TIMES` (or restarting cold)."""
+def run_switching(recording: Recording, configs: list[EstimatorConfig], cold: bool = False,
+                  warm: Optional[float] = None) -> tuple[list[Result], list[int], list[slice]]:
+    """Run the configurations in turn, switching at :data:`SWITCH_TIMES`.
+
+    Each switch carries the state, restarts ``cold``, or (``warm`` s) is warmed
+    on that much of the latest input; returns the results, the switch rows and
+    the rows each warm switch was warmed on.
+    """
     seconds = (recording.stamps_ns - recording.stamps_ns[0]) * 1e-9
     rows = [int(np.searchsorted(seconds, t)) for t in SWITCH_TIMES]
     estimator = WinchEstimator(configs[0])
-    results = []
+    results, recent = [], []
     for i, (start, stop) in enumerate(zip([0, *rows], [*rows, seconds.size])):
         if i and cold:
             estimator = WinchEstimator(configs[i])
+        elif i and warm is not None:
+            window = slice(int(np.searchsorted(seconds, seconds[start - 1] - warm)), start)
+            recent.append(window)
+            assert estimator.reconfigure(configs[i], (recording.stamps_ns[window],
+                                                      recording.encoder[window])) == Restart.WARM
         elif i:
             assert estimator.reconfigure(configs[i]) == Restart.SWITCH
         results.append(estimator.process(recording.stamps_ns[start:stop],
                                          recording.encoder[start:stop]))
-    return results, rows
+    return results, rows, recent
 
 
 def test_each_switch_equals_the_target_filter_run_from_the_carried_state(moving) -> None:
     """The node's switches against the core filters, each started from its predecessor's state."""
     configs = switch_configs()
-    results, rows = run_switching(moving, configs)
+    results, rows, _ = run_switching(moving, configs)
     assert all(np.abs(moving.velocity[row]).min() > 1.0 for row in rows)  # every joint moves
     previous = None
     for config, result in zip(configs, results):
@@ -308,8 +319,8 @@ def test_no_jump_at_a_switch_unlike_a_cold_restart(moving) -> None:
     from the start); a cold restart fails both.
     """
     configs = switch_configs()
-    results, rows = run_switching(moving, configs)
-    cold, _ = run_switching(moving, configs, cold=True)
+    results, rows, _ = run_switching(moving, configs)
+    cold, _, _ = run_switching(moving, configs, cold=True)
     velocity = np.concatenate([r.estimate.velocity for r in results])
     restarted = np.concatenate([r.estimate.velocity for r in cold])
     truth = moving.velocity
@@ -391,24 +402,6 @@ def test_an_in_place_retune_is_bumpless_at_100_hz() -> None:
     assert error <= eq32
 
 
-def warm_switching(recording: Recording, configs: list[EstimatorConfig], seconds: float
-                   ) -> tuple[list[Result], list[int], list[slice]]:
-    """:func:`run_switching`, each switch warmed on the last ``seconds`` of input."""
-    elapsed = (recording.stamps_ns - recording.stamps_ns[0]) * 1e-9
-    rows = [int(np.searchsorted(elapsed, t)) for t in SWITCH_TIMES]
-    estimator = WinchEstimator(configs[0])
-    results, recent = [], []
-    for i, (start, stop) in enumerate(zip([0, *rows], [*rows, elapsed.size])):
-        if i:
-            window = slice(int(np.searchsorted(elapsed, elapsed[start - 1] - seconds)), start)
-            recent.append(window)
-            assert estimator.reconfigure(configs[i], (recording.stamps_ns[window],
-                                                      recording.encoder[window])) == Restart.WARM
-        results.append(estimator.process(recording.stamps_ns[start:stop],
-                                         recording.encoder[start:stop]))
-    return results, rows, recent
-
-
 def test_a_warm_switch_fades_into_the_target_filter_run_over_the_recent_input(moving) -> None:
     """Each switch: the target filter as if it had run over the recent input, plus the fade.
 
@@ -417,7 +410,7 @@ def test_a_warm_switch_fades_into_the_target_filter_run_over_the_recent_input(mo
     after it they are that filter's, bit for bit.
     """
     configs = switch_configs()
-    results, rows, recent = warm_switching(moving, configs, 0.6)
+    results, rows, recent = run_switching(moving, configs, warm=0.6)
     fade_rows = int(round(configs[1].switch_fade / configs[1].sample_period))
     for i, (row, window) in enumerate(zip(rows, recent)):
         target = WinchEstimator(configs[i + 1])
