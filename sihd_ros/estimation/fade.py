@@ -48,9 +48,14 @@ class Fade:
             return None
         return cls(offset, float(seconds), np.zeros(old.n_joints))
 
+    def _share(self, elapsed: FloatArray) -> FloatArray:
+        """Share of the lead left after ``elapsed`` seconds of steps: 1 down to 0."""
+        share: FloatArray = np.clip(1.0 - elapsed / self.seconds, 0.0, 1.0)
+        return share
+
     def lead(self) -> FloatArray:
         """(3, J) what is left of the lead: what the last estimates had added."""
-        lead: FloatArray = self.offset * np.clip(1.0 - self.elapsed / self.seconds, 0.0, 1.0)
+        lead: FloatArray = self.offset * self._share(self.elapsed)
         return lead
 
     def apply(self, steps: FloatArray, accepted: BoolArray, reset: BoolArray,
@@ -70,7 +75,7 @@ class Fade:
             return bool(self.offset.any())
         taken[0] += self.elapsed  # summed in order: a block and its messages one by one agree
         elapsed = np.cumsum(taken, axis=0)
-        weight = np.clip(1.0 - elapsed / self.seconds, 0.0, 1.0)
+        weight = self._share(elapsed)
         weight[np.logical_or.accumulate(reset, axis=0) | ~accepted] = 0.0
         for row, estimate in enumerate(estimates):
             estimate += weight * self.offset[row]

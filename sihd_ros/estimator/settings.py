@@ -34,6 +34,8 @@ AUTO_TUNE_MODES = ('off', 'suggest', 'apply')
 #: Values of ``auto_tune.estimator``: the default estimator's parameters, or the estimator that
 #: wins (``sihd_tune --estimator``).
 AUTO_TUNE_ESTIMATORS = (DEFAULT.name, 'best')
+#: Seconds the estimates fade to a new, warmed filter (``switch_fade``'s default).
+SWITCH_FADE = 0.2
 #: Section in which sihd_tune wrote the Kalman filter before the node ran it.
 LEGACY_KALMAN_SECTION = 'kalman_baseline'
 
@@ -165,7 +167,7 @@ SETTINGS: tuple[Setting, ...] = (
             'of the parameters below) or kalman (constant-acceleration Kalman filter, '
             "kalman.*); a change carries each joint's angle, velocity and acceleration "
             'into the new filter (bumpless)', choices=ESTIMATORS),
-    Setting('switch_fade', 0.2, 'Seconds over which the estimates fade from the old '
+    Setting('switch_fade', SWITCH_FADE, 'Seconds over which the estimates fade from the old '
             'filter to a new one warmed on the latest input, after a run-time change of the '
             'estimator or its parameters with auto_tune on (0: at once)', 0.0, 60.0),
     _paper_setting('alpha', 'Homogeneity exponent of both stages (eq. 27); 1: a linear '
@@ -247,7 +249,7 @@ class EstimatorConfig:
     skip_stale: bool = False
     estimator: str = DEFAULT.name
     kalman: KalmanParams = KalmanParams()
-    switch_fade: float = 0.2
+    switch_fade: float = SWITCH_FADE
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> EstimatorConfig:
